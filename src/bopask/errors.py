@@ -1,0 +1,26 @@
+"""One exception root: the CLI turns a `BopaskError` into one stderr line and exit status 2."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class BopaskError(Exception):
+    """Bad input: names the offending file (when there is one) and what is wrong with it."""
+
+    def __init__(self, message: str, path: str | Path | None = None) -> None:
+        self.path = None if path is None else str(path)
+        self.message = message
+        super().__init__(self.line())
+
+    def line(self) -> str:
+        """The one-line form printed on stderr: `<file>: <problem>`."""
+        return f"{self.path}: {self.message}" if self.path else self.message
+
+
+class InputError(BopaskError):
+    """A file is missing, unreadable, malformed or inconsistent."""
+
+
+class FrameSkipped(BopaskError):
+    """A frame cannot be used (no depth, no visible object, ...); generation counts it and goes on."""

@@ -1,0 +1,1 @@
+"""Parallel-jaw grasps: the gripper model, grasp records, samplers, collision checks."""

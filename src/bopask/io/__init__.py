@@ -1,0 +1,1 @@
+"""Readers at the edge: BOP datasets, object models, single RGB-D captures."""

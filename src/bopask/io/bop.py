@@ -1,0 +1,331 @@
+"""BOP dataset reader: root → splits → scenes → frames, lazily, in metres.
+
+Handles the classic layout (`scene_camera.json`, `rgb/`, `depth/`, `mask/`, `mask_visib/`) and the
+multi-sensor one (`scene_camera_{sensor}.json`, `rgb_{sensor}/`, ...). scene_gt, scene_gt_info and
+masks are optional (BOP test splits ship no GT). Each scene's JSON files are parsed once.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from bopask.errors import InputError
+from bopask.geometry import invert_T, is_rotation, make_T
+from bopask.io.images import RGB_EXTS, image_size, read_depth_png, read_json, read_mask, read_rgb
+from bopask.io.models import ModelSet
+
+_SCENE_RE = re.compile(r"^\d{6}$")
+_CAM_RE = re.compile(r"^scene_camera(?:_(?P<sensor>.+))?\.json$")
+
+
+@dataclass(frozen=True)
+class Camera:
+    """Intrinsics and, when the dataset gives them, extrinsics of one frame."""
+
+    K: np.ndarray  # (3, 3) [px]
+    width: int
+    height: int
+    depth_scale: float  # depth PNG value × depth_scale = millimetres
+    T_cam_from_world: np.ndarray | None = None  # (4, 4) [m], from cam_R_w2c / cam_t_w2c
+
+
+@dataclass(frozen=True)
+class GtInfo:
+    """scene_gt_info.json entry as bop_toolkit computes it (boxes [x, y, w, h] in px)."""
+
+    bbox_obj: tuple[int, int, int, int]
+    bbox_visib: tuple[int, int, int, int]
+    px_count_all: int
+    px_count_valid: int
+    px_count_visib: int
+    visib_fract: float
+
+
+@dataclass(frozen=True)
+class Instance:
+    """One annotated object in a frame; `gt_idx` is its index in the frame's scene_gt list."""
+
+    obj_id: int
+    gt_idx: int
+    T_cam_from_model: np.ndarray  # (4, 4) [m]
+    gt_info: GtInfo | None = None
+
+
+@dataclass
+class Frame:
+    """One image of a scene with its camera, GT instances and file paths."""
+
+    dataset: str
+    split: str
+    scene_id: int
+    im_id: int
+    sensor: str | None
+    camera: Camera
+    instances: tuple[Instance, ...]
+    scene_dir: Path
+    rgb_path: Path
+    depth_path: Path | None
+
+    @property
+    def key(self) -> str:
+        """Stable identifier `dataset/split/scene/im`, as used in record ids."""
+        return f"{self.dataset}/{self.split}/{self.scene_id:06d}/{self.im_id:06d}"
+
+    @property
+    def has_depth(self) -> bool:
+        return self.depth_path is not None
+
+    def rgb(self) -> np.ndarray:
+        """RGB (H, W, 3) uint8."""
+        return read_rgb(self.rgb_path)
+
+    def depth_m(self) -> np.ndarray | None:
+        """Depth (H, W) float32 [m] (0 = invalid), or None when the frame has no depth file."""
+        if self.depth_path is None:
+            return None
+        d = read_depth_png(self.depth_path, self.camera.depth_scale)
+        if d.shape != (self.camera.height, self.camera.width):
+            raise InputError(f"depth is {d.shape[1]}x{d.shape[0]}, rgb is {self.camera.width}x"
+                             f"{self.camera.height}", self.depth_path)
+        return d
+
+    def _mask_dir(self, visible: bool) -> Path:
+        name = "mask_visib" if visible else "mask"
+        return self.scene_dir / (f"{name}_{self.sensor}" if self.sensor else name)
+
+    def mask_path(self, gt_idx: int, visible: bool = True) -> Path:
+        return self._mask_dir(visible) / f"{self.im_id:06d}_{gt_idx:06d}.png"
+
+    def has_masks(self, visible: bool = True) -> bool:
+        return bool(self.instances) and all(self.mask_path(i.gt_idx, visible).is_file() for i in self.instances)
+
+    def mask(self, gt_idx: int, visible: bool = True) -> np.ndarray | None:
+        """BOP mask file of instance gt_idx as bool (H, W), or None when the file is absent."""
+        p = self.mask_path(gt_idx, visible)
+        if not p.is_file():
+            return None
+        m = read_mask(p) > 0
+        if m.shape != (self.camera.height, self.camera.width):
+            raise InputError(f"mask is {m.shape[1]}x{m.shape[0]}, image is {self.camera.width}x"
+                             f"{self.camera.height}", p)
+        return m
+
+
+def _parse_K(raw: object, path: Path, im: str) -> np.ndarray:
+    try:
+        K = np.array(raw, float).reshape(3, 3)
+    except (TypeError, ValueError):
+        raise InputError(f"frame {im}: cam_K must hold 9 numbers", path) from None
+    if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0 or abs(np.linalg.det(K)) < 1e-9:
+        raise InputError(f"frame {im}: cam_K is zero or singular (fx={K[0, 0]}, fy={K[1, 1]})", path)
+    return K
+
+
+def _parse_Rt(R_raw: object, t_raw: object, path: Path, what: str) -> np.ndarray:
+    """4x4 [m] from BOP's row-major R and t [mm]; rejects non-rotations."""
+    try:
+        R = np.array(R_raw, float).reshape(3, 3)
+        t = np.array(t_raw, float).reshape(3) * 1e-3
+    except (TypeError, ValueError):
+        raise InputError(f"{what}: rotation must hold 9 and translation 3 numbers", path) from None
+    # Real releases store rotations to 8 decimals and some drift by ~0.5% (LM-O): allow 5%.
+    if not is_rotation(R, tol=0.05):
+        raise InputError(f"{what}: rotation is not a rotation (det {np.linalg.det(R):.3f})", path)
+    if not np.all(np.isfinite(t)):
+        raise InputError(f"{what}: translation is not finite", path)
+    # Re-orthonormalise: BOP stores 8 decimals.
+    U, _, Vt = np.linalg.svd(R)
+    return make_T(U @ Vt, t)
+
+
+class Scene:
+    """One scene folder (for one sensor); JSON parsed on first access, once."""
+
+    def __init__(self, dataset: str, split: str, scene_dir: Path, sensor: str | None) -> None:
+        self.dataset = dataset
+        self.split = split
+        self.dir = scene_dir
+        self.scene_id = int(scene_dir.name)
+        self.sensor = sensor
+
+    def _json_path(self, stem: str) -> Path:
+        return self.dir / (f"{stem}_{self.sensor}.json" if self.sensor else f"{stem}.json")
+
+    def _img_dir(self, stem: str) -> Path:
+        return self.dir / (f"{stem}_{self.sensor}" if self.sensor else stem)
+
+    @cached_property
+    def _camera_raw(self) -> dict:
+        p = self._json_path("scene_camera")
+        d = read_json(p)
+        if not isinstance(d, dict):
+            raise InputError("must map image ids to camera entries", p)
+        return d
+
+    @cached_property
+    def _gt_raw(self) -> dict:
+        p = self._json_path("scene_gt")
+        if not p.is_file():
+            return {}
+        d = read_json(p)
+        if not isinstance(d, dict):
+            raise InputError("must map image ids to lists of poses", p)
+        return d
+
+    @cached_property
+    def _gt_info_raw(self) -> dict:
+        p = self._json_path("scene_gt_info")
+        if not p.is_file():
+            return {}
+        d = read_json(p)
+        if not isinstance(d, dict):
+            raise InputError("must map image ids to lists of entries", p)
+        return d
+
+    @cached_property
+    def im_ids(self) -> list[int]:
+        """Image ids of the scene, sorted."""
+        out = []
+        for k in self._camera_raw:
+            try:
+                out.append(int(k))
+            except ValueError:
+                raise InputError(f"image id {k!r} is not an integer", self._json_path("scene_camera")) from None
+        return sorted(out)
+
+    @property
+    def has_gt(self) -> bool:
+        return bool(self._gt_raw)
+
+    def _find_image(self, stem: str, im_id: int) -> Path | None:
+        d = self._img_dir(stem)
+        for ext in RGB_EXTS:
+            p = d / f"{im_id:06d}{ext}"
+            if p.is_file():
+                return p
+        return None
+
+    def frame(self, im_id: int) -> Frame:
+        """Frame `im_id` with camera, instances, and the paths of its images."""
+        cam_path = self._json_path("scene_camera")
+        c = self._camera_raw.get(str(im_id))
+        if c is None:
+            raise InputError(f"no camera for image {im_id}", cam_path)
+        if not isinstance(c, dict) or "cam_K" not in c:
+            raise InputError(f"frame {im_id}: entry has no cam_K", cam_path)
+        K = _parse_K(c["cam_K"], cam_path, str(im_id))
+        depth_scale = float(c.get("depth_scale", 1.0))
+        if not np.isfinite(depth_scale) or depth_scale <= 0:
+            raise InputError(f"frame {im_id}: depth_scale must be positive, got {depth_scale}", cam_path)
+        T_cw = None
+        if "cam_R_w2c" in c and "cam_t_w2c" in c:
+            T_cw = _parse_Rt(c["cam_R_w2c"], c["cam_t_w2c"], cam_path, f"frame {im_id} cam_R_w2c")
+        rgb = self._find_image("rgb", im_id) or self._find_image("gray", im_id)
+        if rgb is None:
+            raise InputError(f"no rgb or gray image for frame {im_id}", self._img_dir("rgb"))
+        W, H = image_size(rgb)
+        depth = self._img_dir("depth") / f"{im_id:06d}.png"
+        gt_path, info_path = self._json_path("scene_gt"), self._json_path("scene_gt_info")
+        gts = self._gt_raw.get(str(im_id), [])
+        infos = self._gt_info_raw.get(str(im_id), [])
+        if not isinstance(gts, list):
+            raise InputError(f"frame {im_id}: entry must be a list", gt_path)
+        if infos and len(infos) != len(gts):
+            raise InputError(f"frame {im_id}: {len(infos)} entries but scene_gt has {len(gts)}", info_path)
+        insts = []
+        for k, g in enumerate(gts):
+            try:
+                oid = int(g["obj_id"])
+                T = _parse_Rt(g["cam_R_m2c"], g["cam_t_m2c"], gt_path, f"frame {im_id} instance {k}")
+            except (KeyError, TypeError):
+                raise InputError(f"frame {im_id} instance {k}: needs obj_id, cam_R_m2c, cam_t_m2c", gt_path) from None
+            gi = None
+            if infos:
+                try:
+                    e = infos[k]
+                    gi = GtInfo(tuple(int(x) for x in e["bbox_obj"]), tuple(int(x) for x in e["bbox_visib"]),
+                                int(e["px_count_all"]), int(e["px_count_valid"]), int(e["px_count_visib"]),
+                                float(e["visib_fract"]))
+                except (KeyError, TypeError, ValueError):
+                    raise InputError(f"frame {im_id} instance {k}: malformed entry", info_path) from None
+            insts.append(Instance(oid, k, T, gi))
+        return Frame(self.dataset, self.split, self.scene_id, im_id, self.sensor,
+                     Camera(K, W, H, depth_scale, T_cw), tuple(insts), self.dir, rgb,
+                     depth if depth.is_file() else None)
+
+    def frames(self) -> list[Frame]:
+        return [self.frame(i) for i in self.im_ids]
+
+
+class BopDataset:
+    """A BOP dataset root: `models/` (or `models_eval/`) and split folders of scene folders."""
+
+    def __init__(self, root: str | Path, name: str | None = None) -> None:
+        self.root = Path(root)
+        if not self.root.is_dir():
+            raise InputError("dataset root is not a folder", self.root)
+        self.name = name or self.root.name
+        self._scenes: dict[tuple[str, int, str | None], Scene] = {}
+
+    @cached_property
+    def models(self) -> ModelSet:
+        """The object models (models/ preferred; models_eval/ when that is all there is)."""
+        for sub in ("models", "models_eval"):
+            if (self.root / sub / "models_info.json").is_file():
+                return ModelSet(self.root / sub)
+        raise InputError("no models/models_info.json", self.root / "models")
+
+    @property
+    def has_models(self) -> bool:
+        return any((self.root / s / "models_info.json").is_file() for s in ("models", "models_eval"))
+
+    def splits(self) -> list[str]:
+        """Folders holding at least one scene folder with a scene_camera*.json."""
+        out = []
+        for d in sorted(p for p in self.root.iterdir() if p.is_dir()):
+            if any(_SCENE_RE.match(s.name) and any(_CAM_RE.match(f.name) for f in s.iterdir())
+                   for s in d.iterdir() if s.is_dir()):
+                out.append(d.name)
+        return out
+
+    def sensors(self, split: str) -> list[str | None]:
+        """Sensors of a split: [None] for the classic layout, else the `{sensor}` suffixes."""
+        found: set[str | None] = set()
+        for s in self.scene_dirs(split):
+            for f in s.iterdir():
+                m = _CAM_RE.match(f.name)
+                if m:
+                    found.add(m.group("sensor"))
+        return sorted(found, key=lambda x: "" if x is None else x)
+
+    def scene_dirs(self, split: str) -> list[Path]:
+        d = self.root / split
+        if not d.is_dir():
+            raise InputError(f"no split {split!r} (have {self.splits()})", d)
+        return sorted(p for p in d.iterdir() if p.is_dir() and _SCENE_RE.match(p.name))
+
+    def scene_ids(self, split: str) -> list[int]:
+        return [int(p.name) for p in self.scene_dirs(split)]
+
+    def scene(self, split: str, scene_id: int, sensor: str | None = None) -> Scene:
+        key = (split, scene_id, sensor)
+        if key not in self._scenes:
+            d = self.root / split / f"{scene_id:06d}"
+            if not d.is_dir():
+                raise InputError(f"no scene {scene_id} in split {split!r} (have {self.scene_ids(split)})", d)
+            if sensor is None and not (d / "scene_camera.json").is_file():
+                sens = [s for s in self.sensors(split) if s is not None]
+                if sens:
+                    sensor = sens[0]
+            self._scenes[key] = Scene(self.name, split, d, sensor)
+        return self._scenes[key]
+
+
+def T_world_from_cam(camera: Camera) -> np.ndarray | None:
+    """World pose of the camera (4, 4) when the dataset gives cam_R_w2c/cam_t_w2c."""
+    return None if camera.T_cam_from_world is None else invert_T(camera.T_cam_from_world)

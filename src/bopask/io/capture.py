@@ -1,0 +1,95 @@
+"""Capture folder reader (SPEC): one RGB-D view from a user's own camera."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from bopask.errors import InputError
+from bopask.io.images import read_depth_npy, read_depth_png, read_json, read_mask, read_rgb
+
+
+@dataclass
+class Capture:
+    """A single RGB-D view. depth_m is 0 where invalid (NaN/inf/0 in the file)."""
+
+    path: Path
+    K: np.ndarray  # (3, 3)
+    rgb: np.ndarray  # (H, W, 3) uint8
+    depth_m: np.ndarray  # (H, W) float32 [m]
+    instance_mask: np.ndarray | None = None  # (H, W) int, 0 = no object
+    labels: dict[int, str] = field(default_factory=dict)
+
+    @property
+    def width(self) -> int:
+        return int(self.rgb.shape[1])
+
+    @property
+    def height(self) -> int:
+        return int(self.rgb.shape[0])
+
+    @property
+    def instance_ids(self) -> list[int]:
+        if self.instance_mask is None:
+            return []
+        return [int(i) for i in np.unique(self.instance_mask) if i != 0]
+
+
+def _first(folder: Path, names: tuple[str, ...]) -> Path | None:
+    return next((folder / n for n in names if (folder / n).is_file()), None)
+
+
+def load_capture(folder: str | Path) -> Capture:
+    """Read camera.json, rgb.png|jpg, depth.png|npy and optional mask.png / labels.json."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError("capture folder does not exist", folder)
+    cam_path = folder / "camera.json"
+    cam = read_json(cam_path)
+    if not isinstance(cam, dict) or "cam_K" not in cam:
+        raise InputError("needs a cam_K entry", cam_path)
+    try:
+        K = np.array(cam["cam_K"], float).reshape(3, 3)
+    except (TypeError, ValueError):
+        raise InputError("cam_K must hold 9 numbers", cam_path) from None
+    if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0 or abs(np.linalg.det(K)) < 1e-9:
+        raise InputError(f"cam_K is zero or singular (fx={K[0, 0]}, fy={K[1, 1]})", cam_path)
+    scale = float(cam.get("depth_scale", 1.0))
+    if not np.isfinite(scale) or scale <= 0:
+        raise InputError(f"depth_scale must be positive, got {scale}", cam_path)
+    rgb_path = _first(folder, ("rgb.png", "rgb.jpg", "rgb.jpeg"))
+    if rgb_path is None:
+        raise InputError("no rgb.png or rgb.jpg", folder / "rgb.png")
+    rgb = read_rgb(rgb_path)
+    depth_path = _first(folder, ("depth.png", "depth.npy"))
+    if depth_path is None:
+        raise InputError("no depth.png or depth.npy", folder / "depth.png")
+    depth = read_depth_npy(depth_path) if depth_path.suffix == ".npy" else read_depth_png(depth_path, scale)
+    if depth.shape != rgb.shape[:2]:
+        raise InputError(f"depth is {depth.shape[1]}x{depth.shape[0]}, rgb is {rgb.shape[1]}x{rgb.shape[0]}",
+                         depth_path)
+    depth = np.where(np.isfinite(depth) & (depth > 0), depth, 0).astype(np.float32)
+    if not np.any(depth > 0):
+        raise InputError("depth has no valid pixel (all 0, NaN or inf)", depth_path)
+    if np.nanmedian(depth[depth > 0]) > 50:
+        raise InputError("depth median is over 50 m: wrong depth_scale or units", depth_path)
+    mask = None
+    mask_path = folder / "mask.png"
+    if mask_path.is_file():
+        mask = read_mask(mask_path).astype(np.int64)
+        if mask.shape != rgb.shape[:2]:
+            raise InputError(f"mask is {mask.shape[1]}x{mask.shape[0]}, rgb is {rgb.shape[1]}x{rgb.shape[0]}",
+                             mask_path)
+    labels: dict[int, str] = {}
+    lab_path = folder / "labels.json"
+    if lab_path.is_file():
+        raw = read_json(lab_path)
+        if not isinstance(raw, dict):
+            raise InputError('must map instance ids to descriptions: {"1": "..."}', lab_path)
+        try:
+            labels = {int(k): str(v) for k, v in raw.items()}
+        except ValueError:
+            raise InputError("instance ids must be integers", lab_path) from None
+    return Capture(folder, K, rgb, depth, mask, labels)

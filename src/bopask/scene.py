@@ -1,0 +1,94 @@
+"""The object model every stage after `world` shares: a Layout of posed objects in a z-up world frame.
+
+A Layout is a set of frames in which the objects keep their relative poses (one static arrangement):
+grasps, paths and relations are computed once per layout in the world frame and projected into each
+of its views. The world frame is SPEC's: z up from the support plane, origin on it, x along the
+dominant table edge, metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bopask.geometry import invert_T, project, transform_points
+from bopask.io.bop import Frame
+from bopask.io.models import ObjectModel
+
+
+@dataclass
+class SceneObject:
+    """One physical object of a layout.
+
+    For BOP data `model` is the mesh and `T_world_from_model` its pose; for a capture there is no mesh,
+    `T_world_from_model` is the identity and the object is only its observed cloud.
+    """
+
+    obj_id: int
+    gt_idx: int  # index in the reference view's scene_gt (capture: 0)
+    T_world_from_model: np.ndarray  # (4, 4) [m]
+    model: ObjectModel | None = None
+    points_world: np.ndarray | None = None  # (N, 3) [m] surface samples or observed points
+    normals_world: np.ndarray | None = None  # (N, 3) unit outward normals
+    label: str | None = None  # free-text description (capture labels.json)
+
+    @property
+    def key(self) -> tuple[int, int]:
+        return (self.obj_id, self.gt_idx)
+
+    def vertices_world(self) -> np.ndarray:
+        """Mesh vertices (V, 3) [m] in the world, or the observed points when there is no mesh."""
+        if self.model is not None:
+            return transform_points(self.T_world_from_model, self.model.vertices_m)
+        assert self.points_world is not None, "an object needs a mesh or points"
+        return self.points_world
+
+    def aabb_world(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned box (lo (3,), hi (3,)) [m] of the object in the world frame."""
+        v = self.vertices_world()
+        return v.min(0), v.max(0)
+
+    def center_world(self) -> np.ndarray:
+        """Centre (3,) [m] of the world AABB."""
+        lo, hi = self.aabb_world()
+        return (lo + hi) / 2
+
+
+@dataclass
+class View:
+    """One image of a layout: camera intrinsics, its world pose, and which scene_gt entry is which object."""
+
+    im_id: int
+    K: np.ndarray  # (3, 3)
+    width: int
+    height: int
+    T_world_from_cam: np.ndarray  # (4, 4) [m]
+    gt_idx_of: dict[int, int]  # object index in Layout.objects → gt_idx in this frame's scene_gt
+    frame: Frame | None = None
+
+    @property
+    def T_cam_from_world(self) -> np.ndarray:
+        return invert_T(self.T_world_from_cam)
+
+    def project_world(self, points_world: np.ndarray) -> np.ndarray:
+        """Pixels uv_px (N, 2) of world points (N, 3); NaN behind the camera."""
+        return project(transform_points(self.T_cam_from_world, points_world), self.K)
+
+
+@dataclass
+class Layout:
+    """A static arrangement of objects seen from one or more views."""
+
+    key: str  # e.g. "lmo/test/000002/layout_000"
+    objects: list[SceneObject]
+    views: list[View]
+    scene_points_world: np.ndarray | None = None  # (M, 3) [m] fused depth cloud (table and objects), if any
+    world_source: str = "given"  # "given" (cam_R_w2c), "depth" (RANSAC plane), "models" (depth-free)
+    meta: dict = field(default_factory=dict)
+
+    def object_index(self, obj_id: int, gt_idx: int) -> int:
+        for i, o in enumerate(self.objects):
+            if o.key == (obj_id, gt_idx):
+                return i
+        raise KeyError(f"no object ({obj_id}, {gt_idx}) in layout {self.key}; have {[o.key for o in self.objects]}")
