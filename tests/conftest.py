@@ -1,0 +1,48 @@
+"""Shared fixtures: the real LM-O sample in ../shared/data and synthetic BOP trees written by `synth`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+SHARED = REPO.parent / "shared"
+LMO = SHARED / "data" / "lmo"
+SCHEMA = SHARED / "schema" / "qa-record.schema.json"
+CHECK_BOP_TREE = SHARED / "tools" / "check_bop_tree.py"
+
+
+@pytest.fixture(scope="session")
+def lmo_root() -> Path:
+    """The LM-O sample (scene 2, 12 frames, depth for frame 3 only); skipped where shared/ is absent."""
+    if not (LMO / "models" / "models_info.json").is_file():
+        pytest.skip(f"real LM-O sample not found at {LMO} (a fresh clone without ../shared/data)")
+    return LMO
+
+
+@pytest.fixture(scope="session")
+def schema_path() -> Path:
+    if not SCHEMA.is_file():
+        pytest.skip(f"record schema not found at {SCHEMA}")
+    return SCHEMA
+
+
+@pytest.fixture(scope="session")
+def synth_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """`bopask synth OUT --scenes 2 --frames 3 --objects 6 --seed 1`, written once per test session."""
+    from bopask.synth import SynthConfig, synth
+
+    out = tmp_path_factory.mktemp("synth") / "synth"
+    synth(SynthConfig(out=out, scenes=2, frames=3, objects=6, seed=1))
+    return out
+
+
+@pytest.fixture(scope="session")
+def synth_noisy_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Like `synth_root` with 2 mm depth noise (the world-frame accuracy tests)."""
+    from bopask.synth import SynthConfig, synth
+
+    out = tmp_path_factory.mktemp("synth_noisy") / "synth"
+    synth(SynthConfig(out=out, scenes=2, frames=3, objects=6, seed=2, depth_noise_m=0.002))
+    return out
