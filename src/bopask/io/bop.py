@@ -285,11 +285,11 @@ class BopDataset:
         return any((self.root / s / "models_info.json").is_file() for s in ("models", "models_eval"))
 
     def splits(self) -> list[str]:
-        """Folders holding at least one scene folder with a scene_camera*.json."""
+        """Folders holding at least one scene folder (six digits); a scene without its camera file is an
+        error when read, not silently ignored."""
         out = []
         for d in sorted(p for p in self.root.iterdir() if p.is_dir()):
-            if any(_SCENE_RE.match(s.name) and any(_CAM_RE.match(f.name) for f in s.iterdir())
-                   for s in d.iterdir() if s.is_dir()):
+            if any(s.is_dir() and _SCENE_RE.match(s.name) for s in d.iterdir()):
                 out.append(d.name)
         return out
 
@@ -301,7 +301,8 @@ class BopDataset:
                 m = _CAM_RE.match(f.name)
                 if m:
                     found.add(m.group("sensor"))
-        return sorted(found, key=lambda x: "" if x is None else x)
+        # No camera file at all: the classic layout, so reading the scene names the missing file.
+        return sorted(found, key=lambda x: "" if x is None else x) or [None]
 
     def scene_dirs(self, split: str) -> list[Path]:
         d = self.root / split
