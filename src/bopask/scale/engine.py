@@ -1,0 +1,81 @@
+"""Engines that map a pure unit function over work units: in-process, a local process pool, or Ray.
+
+Results are stored per unit as they arrive (`UnitStore`), so every engine and worker count gives the
+same stored results, and a killed run resumes with the units it had not finished.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from typing import Any, Literal
+
+Engine = Literal["local", "ray"]
+
+
+@dataclass(frozen=True)
+class EngineConfig:
+    """How to run units: `local` with `workers` processes (1 = in this process) or `ray` (at `address`)."""
+
+    engine: Engine = "local"
+    workers: int = 1
+    address: str | None = None  # Ray cluster address; None starts a local Ray instance
+
+
+def _run_local_pool(fn: Callable[[Any], Any], units: Sequence[Any], workers: int) -> Iterator[tuple[int, Any]]:
+    # forkserver: open3d and BLAS threads do not survive a plain fork reliably.
+    ctx = mp.get_context("forkserver")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        pending: dict[Future, int] = {}
+        it = iter(enumerate(units))
+        for i, u in it:
+            pending[pool.submit(fn, u)] = i
+            if len(pending) >= 2 * workers:
+                break
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for f in done:
+                i = pending.pop(f)
+                yield i, f.result()
+                nxt = next(it, None)
+                if nxt is not None:
+                    pending[pool.submit(fn, nxt[1])] = nxt[0]
+
+
+def _run_ray(fn: Callable[[Any], Any], units: Sequence[Any], workers: int, address: str | None) -> Iterator[tuple[int, Any]]:
+    import ray
+
+    started = False
+    if not ray.is_initialized():
+        kw: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False, "configure_logging": False}
+        if address:
+            ray.init(address=address, **kw)
+        else:
+            ray.init(num_cpus=max(1, workers), **kw)
+        started = True
+    try:
+        remote = ray.remote(fn)
+        refs = {remote.remote(u): i for i, u in enumerate(units)}
+        pending = list(refs)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            for r in ready:
+                yield refs[r], ray.get(r)
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def map_units(fn: Callable[[Any], Any], units: Sequence[Any], cfg: EngineConfig) -> Iterator[tuple[int, Any]]:
+    """Yield (unit index, fn(unit)) as units complete, in completion order. `fn` must be picklable."""
+    if not units:
+        return
+    if cfg.engine == "ray":
+        yield from _run_ray(fn, units, cfg.workers, cfg.address)
+    elif cfg.workers <= 1 or len(units) == 1:
+        for i, u in enumerate(units):
+            yield i, fn(u)
+    else:
+        yield from _run_local_pool(fn, units, cfg.workers)

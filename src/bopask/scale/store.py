@@ -1,0 +1,87 @@
+"""Atomic, resumable storage of per-unit results under OUT/.units/.
+
+A unit's records go to a temporary file that is renamed when complete, so a killed run (even kill -9)
+leaves only whole units behind; a rerun skips them and the assembled output is byte-identical to an
+uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+UNITS_DIR = ".units"
+
+
+def unit_filename(unit_id: str) -> str:
+    """A filesystem-safe, stable name for a unit id such as `lmo/test/000002/layout_000`."""
+    safe = unit_id.replace("/", "__")
+    return f"{safe}.json" if len(safe) < 180 else hashlib.sha1(unit_id.encode()).hexdigest() + ".json"
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write `data` to `path` through a temporary file and an atomic rename (fsynced)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_copy(src: Path, dst: Path) -> None:
+    """Copy (or hard-link when on the same device) src to dst atomically; dst left alone if it exists."""
+    if dst.exists():
+        return
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dst.with_name(dst.name + f".tmp{os.getpid()}")
+    try:
+        os.link(src, tmp)
+    except OSError:
+        shutil.copyfile(src, tmp)
+    os.replace(tmp, dst)
+
+
+class UnitStore:
+    """Completed units of one output folder: `OUT/.units/<unit>.json` = {"unit", "result"}."""
+
+    def __init__(self, out: Path) -> None:
+        self.dir = Path(out) / UNITS_DIR
+
+    def path(self, unit_id: str) -> Path:
+        return self.dir / unit_filename(unit_id)
+
+    def is_done(self, unit_id: str) -> bool:
+        return self.path(unit_id).is_file()
+
+    def save(self, unit_id: str, result: Any) -> None:
+        atomic_write_text(self.path(unit_id), json.dumps({"unit": unit_id, "result": result}, sort_keys=True))
+
+    def load(self, unit_id: str) -> Any:
+        with open(self.path(unit_id), encoding="utf-8") as f:
+            return json.load(f)["result"]
+
+    def done(self, unit_ids: Iterable[str]) -> list[str]:
+        return [u for u in unit_ids if self.is_done(u)]
+
+    def clear(self) -> None:
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+    def sweep_temporaries(self) -> int:
+        """Remove temporary files a killed run left behind; returns how many."""
+        if not self.dir.is_dir():
+            return 0
+        stale = [p for p in self.dir.iterdir() if ".tmp" in p.name]
+        for p in stale:
+            p.unlink(missing_ok=True)
+        return len(stale)
