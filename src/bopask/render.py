@@ -83,6 +83,7 @@ class SceneRender:
     depth_m: np.ndarray  # (H, W) float32 z-buffer of the models, 0 = background
     instance_id: np.ndarray  # (H, W) int32: index of the front-most model, −1 = background
     normals_cam: np.ndarray  # (H, W, 3) float32 unit normals of the hit triangles, facing the camera
+    primitive_id: np.ndarray | None = None  # (H, W) int64: hit triangle's index in its mesh, −1 = background
 
 
 def render_scene(meshes_cam: list[tuple[np.ndarray, np.ndarray]], K: np.ndarray, width: int,
@@ -107,7 +108,18 @@ def render_scene(meshes_cam: list[tuple[np.ndarray, np.ndarray]], K: np.ndarray,
     flip = np.sum(n * rays, -1) > 0
     n[flip] *= -1
     n[~hit] = 0
-    return SceneRender(np.where(hit, t, 0).astype(np.float32), inst, n.astype(np.float32))
+    prim = np.where(hit, r["primitive_ids"].numpy().reshape(height, width).astype(np.int64), -1)
+    return SceneRender(np.where(hit, t, 0).astype(np.float32), inst, n.astype(np.float32), prim)
+
+
+def occluded(meshes: list[tuple[np.ndarray, np.ndarray]], origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """(N,) bool: whether rays from origins (N, 3) [m] along directions (N, 3) hit any of the meshes
+    [(vertices (V, 3) [m], faces (F, 3))], all in one frame (shadow rays, line-of-sight tests)."""
+    scene = o3d.t.geometry.RaycastingScene()
+    for v, f in meshes:
+        scene.add_triangles(_tensor_mesh(v, f))
+    rays = np.concatenate([origins, directions], 1).astype(np.float32)
+    return np.isfinite(scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy())
 
 
 def visible_mask(model_depth_m: np.ndarray, scene_depth_m: np.ndarray, delta_m: float = VISIB_DELTA_M) -> np.ndarray:

@@ -73,8 +73,10 @@ class Frame:
 
     @property
     def key(self) -> str:
-        """Stable identifier `dataset/split/scene/im`, as used in record ids."""
-        return f"{self.dataset}/{self.split}/{self.scene_id:06d}/{self.im_id:06d}"
+        """Stable identifier `dataset/split/scene/im`, as used in record ids; a multi-sensor split's sensor
+        joins the split part (`test_photoneo`) so two sensors' images never share an id."""
+        split = f"{self.split}_{self.sensor}" if self.sensor else self.split
+        return f"{self.dataset}/{split}/{self.scene_id:06d}/{self.im_id:06d}"
 
     @property
     def has_depth(self) -> bool:

@@ -90,8 +90,6 @@ def read_mask(path: Path) -> np.ndarray:
 def write_png(path: Path, arr: np.ndarray) -> None:
     """Write uint8 (H, W[, 3]) or uint16 (H, W) as PNG, deterministically (no metadata)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    if arr.dtype == np.uint16:
-        im = Image.fromarray(arr, mode="I;16")
-    else:
-        im = Image.fromarray(arr)
+    # Pillow infers "I;16" for uint16 (and rejects an explicit mode= since 11.3).
+    im = Image.fromarray(np.ascontiguousarray(arr))
     im.save(path, format="PNG", optimize=False, compress_level=6)
