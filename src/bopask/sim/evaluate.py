@@ -1,0 +1,135 @@
+"""Grasp success over a BOP dataset: the planner's top-1 and top-5 grasps against a random antipodal one."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bopask.errors import FrameSkipped, InputError
+from bopask.geometry import invert_T
+from bopask.grasp.gripper import FRANKA_HAND, Gripper
+from bopask.io.bop import BopDataset, Frame
+from bopask.scene import Layout, layout_from_frame
+from bopask.sim.config import SimConfig
+
+
+@dataclass(frozen=True)
+class ObjectOutcome:
+    """Trials on one object: top-1, any of the top 5, and one random antipodal candidate (None: no grasp)."""
+
+    layout: str
+    obj_id: int
+    gt_idx: int
+    n_grasps: int
+    top1: bool
+    top5: bool
+    baseline: bool | None
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+
+def world_of_frame(frame: Frame, seed: int = 0) -> np.ndarray:
+    """T_world_from_cam (4, 4): the dataset's own (cam_R_w2c), else the table plane fitted to the depth."""
+    if frame.camera.T_cam_from_world is not None:
+        return invert_T(frame.camera.T_cam_from_world)
+    depth = frame.depth_m()
+    if depth is None:
+        raise FrameSkipped(f"{frame.key}: neither a world pose nor depth")
+    from bopask.world.plane import world_from_depth
+
+    return world_from_depth(depth, frame.camera.K, seed=seed).T_world_from_cam
+
+
+def dataset_layouts(root: Path, split: str, seed: int = 0) -> Iterator[Layout]:
+    """One Layout per scene of the split (its first frame with a world pose or depth), scene order."""
+    ds = BopDataset(root)
+    if split not in ds.splits():
+        raise InputError(f"no split {split!r}; have {ds.splits()}", root)
+    for sid in ds.scene_ids(split):
+        for frame in ds.scene(split, sid).frames():
+            if not frame.instances:
+                continue
+            try:
+                T = world_of_frame(frame, seed)
+            except FrameSkipped:
+                continue
+            yield layout_from_frame(frame, ds.models, T)
+            break
+
+
+def layout_outcomes(layout: Layout, cfg: SimConfig, gripper: Gripper = FRANKA_HAND, seed: int = 0,
+                    top_k: int = 5) -> list[ObjectOutcome]:
+    """Grasp trials on every object of the layout; the baseline's candidate is drawn with `seed`."""
+    from bopask.grasp.api import grasp_candidates, object_grasps
+    from bopask.sim.scene import build_scene
+    from bopask.sim.trial import grasp_trial
+
+    scene = build_scene(layout, gripper, cfg)
+    rng = np.random.default_rng(seed)
+    out = []
+    for i, obj in enumerate(layout.objects):
+        grasps = object_grasps(layout, i, gripper)[:top_k]
+        ok = []
+        for g in grasps:
+            ok.append(grasp_trial(scene, i, g).success)
+            if ok[-1]:  # top-5 success needs one success; the rest would not change either figure
+                break
+        candidates = grasp_candidates(layout, i, gripper)
+        base = grasp_trial(scene, i, candidates[rng.integers(len(candidates))]).success if candidates else None
+        out.append(ObjectOutcome(layout.key, obj.obj_id, obj.gt_idx, len(grasps), bool(ok and ok[0]), any(ok),
+                                 base))
+    return out
+
+
+def summarize(outcomes: list[ObjectOutcome]) -> dict:
+    """SPEC's `simulate grasps` figures: rates over all objects (an object without a grasp fails)."""
+    n = len(outcomes)
+    rate = lambda xs: float(np.mean(xs)) if n else 0.0  # noqa: E731
+    return {"objects": n,
+            "top1_success_rate": rate([o.top1 for o in outcomes]),
+            "top5_success_rate": rate([o.top5 for o in outcomes]),
+            "baseline_success_rate": rate([bool(o.baseline) for o in outcomes]),
+            "objects_without_grasp": sum(o.n_grasps == 0 for o in outcomes),
+            "objects_without_candidate": sum(o.baseline is None for o in outcomes)}
+
+
+@dataclass(frozen=True)
+class PlaceOutcome:
+    """One planned pick-and-place: object `from_index` carried to above object `to_index`."""
+
+    layout: str
+    from_index: int
+    to_index: int
+    planned: bool  # a grasp and a path were found
+    success: bool
+    error_m: float | None
+    knocked: tuple[int, ...]
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+
+def layout_place_outcomes(layout: Layout, cfg: SimConfig, gripper: Gripper = FRANKA_HAND,
+                          seed: int = 0) -> list[PlaceOutcome]:
+    """Each object i in turn carried by its best grasp along the planned path to object (i + 1) mod n."""
+    from bopask.grasp.api import object_grasps
+    from bopask.plan.api import plan_path
+    from bopask.sim.place import pick_and_place
+    from bopask.sim.scene import build_scene
+
+    scene = build_scene(layout, gripper, cfg)
+    n, out = len(layout.objects), []
+    for i in range(n if n > 1 else 0):
+        j = (i + 1) % n
+        grasps = object_grasps(layout, i, gripper)
+        path = plan_path(layout, i, j, seed=seed + i) if grasps else None
+        if path is None:
+            out.append(PlaceOutcome(layout.key, i, j, False, False, None, ()))
+            continue
+        r = pick_and_place(scene, i, grasps[0], path)
+        out.append(PlaceOutcome(layout.key, i, j, True, r.success, r.error_m, r.knocked))
+    return out

@@ -1,0 +1,144 @@
+"""A Layout as a MuJoCo scene: table, objects (convex pieces, mass, friction) and a floating Franka hand.
+
+The hand is a free body welded to a mocap target (a teleported mocap body has no velocity, so its
+contacts would carry no friction); its frame is SPEC's grasp frame (origin midway between the
+fingertips, z = approach, x = closing axis). Each finger slides along ±x under a position actuator
+whose force is clipped to cfg.grip_force_n, so that a closed finger presses with that constant force.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bopask.grasp.gripper import FRANKA_HAND, Gripper
+from bopask.scene import Layout
+from bopask.sim.config import SimConfig
+from bopask.sim.pieces import collision_pieces, mesh_volume_m3
+
+_PARK_Z_M = 1.5  # the hand waits this high above the table, out of reach of every object
+_FINGER_KP = 5000.0  # [N/m]: saturates at the force limit 1 mm before the target
+_FINGER_MASS_KG = 0.02
+_HAND_MASS_KG = 0.73  # Franka Hand without fingers
+_WELD_SOLREF = "0.004 1"  # stiff: the hand tracks its target within a millimetre
+
+
+@dataclass
+class SimScene:
+    """A compiled scene: `model`, `data` (mujoco), and the ids that the trials read."""
+
+    layout: Layout
+    model: object  # mujoco.MjModel
+    data: object  # mujoco.MjData
+    object_body_ids: list[int]  # per Layout.objects index
+    object_masses_kg: list[float]
+    finger_geom_ids: tuple[int, int]  # left (−x), right (+x)
+    hand_mocap_id: int
+    hand_qpos_adr: int  # the hand's free joint: position (3) then quaternion (4)
+    hand_dof_adr: int
+    finger_qpos_adr: tuple[int, int]
+    gripper: Gripper
+    cfg: SimConfig
+
+
+def _quat_wxyz(R: np.ndarray) -> np.ndarray:
+    import mujoco
+
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).ravel())
+    return q
+
+
+def _fmt(a: np.ndarray) -> str:
+    return " ".join(f"{x:.6g}" for x in np.ravel(a))
+
+
+def _hand_xml(g: Gripper, cfg: SimConfig) -> str:
+    half_t, half_w, half_l = g.finger_thickness_m / 2, g.finger_width_m / 2, g.finger_length_m / 2
+    palm_half = (g.palm_width_m / 2, g.palm_thickness_m / 2, g.palm_depth_m / 2)
+    stroke = g.max_width_m / 2
+    fr = f"{cfg.friction} {cfg.torsional_friction_m} 0.0001"
+    fingers = []
+    for side, sign in (("left", -1), ("right", 1)):
+        fingers.append(
+            f'<body name="finger_{side}" gravcomp="1">'
+            f'<joint name="finger_{side}" type="slide" axis="{sign} 0 0" range="0 {stroke}" damping="20"/>'
+            f'<geom name="finger_{side}" type="box" size="{half_t} {half_w} {half_l}" '
+            f'pos="{sign * half_t} 0 {-half_l}" mass="{_FINGER_MASS_KG}" condim="4" friction="{fr}" '
+            f'rgba="0.9 0.9 0.9 1"/></body>')
+    return (f'<body name="hand_target" mocap="true" pos="0 0 {_PARK_Z_M}"/>'
+            f'<body name="hand" pos="0 0 {_PARK_Z_M}" gravcomp="1"><freejoint name="hand"/>'
+            f'<geom name="palm" type="box" size="{_fmt(palm_half)}" mass="{_HAND_MASS_KG}" '
+            f'pos="0 0 {-g.finger_length_m - palm_half[2]}" rgba="0.95 0.95 0.95 1"/>'
+            + "".join(fingers) + "</body>")
+
+
+def _actuators_xml(cfg: SimConfig) -> str:
+    f = cfg.grip_force_n
+    return "".join(f'<position name="finger_{s}" joint="finger_{s}" kp="{_FINGER_KP}" forcerange="{-f} {f}"/>'
+                   for s in ("left", "right"))
+
+
+def object_mass_kg(layout: Layout, index: int, cfg: SimConfig) -> float:
+    """Mass [kg] of Layout.objects[index]: density × volume, clipped (see SimConfig)."""
+    model = layout.objects[index].model
+    assert model is not None, "simulating an object needs its mesh"
+    return float(np.clip(cfg.density_kg_m3 * mesh_volume_m3(model.mesh), cfg.min_mass_kg, cfg.max_mass_kg))
+
+
+def scene_xml(layout: Layout, gripper: Gripper = FRANKA_HAND, cfg: SimConfig | None = None) -> tuple[str, list[float]]:
+    """MJCF text of the layout's scene and the object masses [kg] (Layout.objects order)."""
+    cfg = cfg or SimConfig()
+    fr = f"{cfg.friction} {cfg.torsional_friction_m} 0.0001"
+    assets, bodies, masses = [], [], []
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for i, obj in enumerate(layout.objects):
+        if obj.model is None:
+            raise ValueError(f"object {obj.key} of {layout.key} has no mesh; the simulator needs one")
+        pieces = collision_pieces(obj.model.mesh, cfg, seed=i)
+        mass = object_mass_kg(layout, i, cfg)
+        masses.append(mass)
+        total_vol = sum(v for _, v in pieces)
+        geoms = []
+        for k, (verts, vol) in enumerate(pieces):
+            assets.append(f'<mesh name="o{i}_p{k}" vertex="{_fmt(verts)}"/>')
+            geoms.append(f'<geom name="o{i}_p{k}" type="mesh" mesh="o{i}_p{k}" mass="{mass * vol / total_vol:.6g}" '
+                         f'condim="4" friction="{fr}" rgba="0.4 0.6 0.8 1"/>')
+        T = obj.T_world_from_model
+        bodies.append(f'<body name="obj{i}" pos="{_fmt(T[:3, 3])}" quat="{_fmt(_quat_wxyz(T[:3, :3]))}">'
+                      f'<freejoint/>{"".join(geoms)}</body>')
+        v = obj.vertices_world()
+        lo, hi = np.minimum(lo, v.min(0)), np.maximum(hi, v.max(0))
+    center = (lo + hi) / 2 if len(layout.objects) else np.zeros(3)
+    half = np.maximum((hi - lo)[:2] / 2 + 0.5, 0.5) if len(layout.objects) else np.array([1.0, 1.0])
+    table = (f'<geom name="table" type="box" size="{half[0]:.4g} {half[1]:.4g} 0.02" '
+             f'pos="{center[0]:.4g} {center[1]:.4g} -0.02" condim="4" friction="{fr}" rgba="0.6 0.45 0.3 1"/>')
+    xml = (f'<mujoco model="{layout.key}"><compiler angle="radian" autolimits="true"/>'
+           f'<option timestep="{cfg.timestep_s}" cone="elliptic" impratio="10" integrator="implicitfast"/>'
+           f'<asset>{"".join(assets)}</asset>'
+           f'<worldbody><light pos="0 0 3" dir="0 0 -1"/>{table}{"".join(bodies)}{_hand_xml(gripper, cfg)}</worldbody>'
+           f'<contact><exclude body1="finger_left" body2="finger_right"/></contact>'
+           f'<equality><weld body1="hand_target" body2="hand" relpose="0 0 0 1 0 0 0" solref="{_WELD_SOLREF}"/>'
+           f'</equality>'
+           f'<actuator>{_actuators_xml(cfg)}</actuator></mujoco>')
+    return xml, masses
+
+
+def build_scene(layout: Layout, gripper: Gripper = FRANKA_HAND, cfg: SimConfig | None = None) -> SimScene:
+    """Compile the layout's scene (see `scene_xml`)."""
+    import mujoco
+
+    cfg = cfg or SimConfig()
+    xml, masses = scene_xml(layout, gripper, cfg)
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    B, G, J = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_JOINT
+    bodies = [mujoco.mj_name2id(model, B, f"obj{i}") for i in range(len(layout.objects))]
+    fingers = tuple(mujoco.mj_name2id(model, G, f"finger_{s}") for s in ("left", "right"))
+    qadr = tuple(int(model.jnt_qposadr[mujoco.mj_name2id(model, J, f"finger_{s}")]) for s in ("left", "right"))
+    target = int(model.body_mocapid[mujoco.mj_name2id(model, B, "hand_target")])
+    hand_joint = mujoco.mj_name2id(model, J, "hand")
+    return SimScene(layout, model, data, bodies, masses, fingers, target, int(model.jnt_qposadr[hand_joint]),
+                    int(model.jnt_dofadr[hand_joint]), qadr, gripper, cfg)

@@ -1,0 +1,75 @@
+"""One grasp trial: approach along the grasp's z, close with a constant force, lift, shake, check."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bopask.grasp.types import Grasp
+from bopask.sim import hand
+from bopask.sim.scene import SimScene
+
+
+@dataclass(frozen=True)
+class GraspTrial:
+    """Outcome of one grasp trial. `success`: both fingers still touch the object after the shake,
+    and the object rose at least half the lift height."""
+
+    success: bool
+    lifted_m: float  # rise of the object's origin from rest to the end [m]
+    finger_contacts: int  # fingers (0–2) touching the object at the end
+    opening_m: float  # finger opening at the end [m] (≈ 0: closed on air)
+
+
+def shake_positions(p0: np.ndarray, amplitude_m: float, hz: float, cycles: int, dt_s: float) -> np.ndarray:
+    """Hand positions (S, 3) [m]: sinusoidal shakes along world x, then y, then z, around p0 (3,)."""
+    t = np.arange(1, round(cycles / hz / dt_s) + 1) * dt_s
+    offset = amplitude_m * np.sin(2 * np.pi * hz * t)
+    return np.concatenate([p0 + offset[:, None] * axis for axis in np.eye(3)])
+
+
+def settle(scene: SimScene) -> None:
+    """Reset and let the objects come to rest with the hand parked."""
+    hand.reset(scene)
+    hand.step(scene, scene.cfg.settle_s)
+
+
+def grasp_and_lift(scene: SimScene, grasp: Grasp) -> None:
+    """Pre-grasp stand-off, approach, close, lift by cfg.lift_m (the scene must be settled)."""
+    cfg, T = scene.cfg, grasp.T_world_from_grasp
+    approach = T[:3, 2]
+    T_pre = T.copy()
+    T_pre[:3, 3] = T[:3, 3] - approach * cfg.approach_m
+    hand.set_hand_pose(scene, T_pre)
+    hand.open_fingers(scene, (grasp.width_m + cfg.open_margin_m) / 2, teleport=True)
+    hand.step(scene, cfg.timestep_s)
+    hand.move_to(scene, T[:3, 3], cfg.approach_s)
+    hand.close_fingers(scene)
+    hand.step(scene, cfg.close_s)
+    hand.move_to(scene, T[:3, 3] + [0.0, 0.0, cfg.lift_m], cfg.lift_s)
+
+
+def held(scene: SimScene, obj_index: int) -> int:
+    """How many fingers (0–2) touch Layout.objects[obj_index] now."""
+    geoms = hand.touching(scene, scene.object_body_ids[obj_index])
+    return sum(g in geoms for g in scene.finger_geom_ids)
+
+
+def finger_opening_m(scene: SimScene) -> float:
+    return float(sum(scene.data.qpos[a] for a in scene.finger_qpos_adr))
+
+
+def grasp_trial(scene: SimScene, obj_index: int, grasp: Grasp) -> GraspTrial:
+    """Run one grasp on Layout.objects[obj_index] from a fresh, settled scene (see GraspTrial)."""
+    cfg = scene.cfg
+    settle(scene)
+    body = scene.object_body_ids[obj_index]
+    z0 = float(scene.data.xpos[body][2])
+    grasp_and_lift(scene, grasp)
+    hand.follow(scene, shake_positions(hand.hand_position(scene), cfg.shake_amplitude_m, cfg.shake_hz,
+                                       cfg.shake_cycles, cfg.timestep_s))
+    hand.step(scene, cfg.hold_s)
+    lifted = float(scene.data.xpos[body][2]) - z0
+    n = held(scene, obj_index)
+    return GraspTrial(bool(n == 2 and lifted >= cfg.lift_m / 2), lifted, n, finger_opening_m(scene))

@@ -1,0 +1,87 @@
+"""Grasp trials in MuJoCo against physics: a grasp across a box's narrow side holds, one on air fails."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from bopask.geometry import make_T
+from bopask.grasp.types import Grasp
+from bopask.io.models import ModelInfo, ObjectModel
+from bopask.scene import Layout, SceneObject
+
+pytest.importorskip("mujoco")
+
+from bopask.sim.config import SimConfig  # noqa: E402
+from bopask.sim.pieces import collision_pieces  # noqa: E402
+from bopask.sim.scene import build_scene  # noqa: E402
+from bopask.sim.trial import grasp_trial  # noqa: E402
+
+# Top-down grasp frame: closing axis x = world x, approach z = world −z (y = z × x = −y).
+R_TOP_DOWN = np.stack([[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]], axis=1)
+
+
+def model_of(mesh: trimesh.Trimesh, obj_id: int = 1) -> ObjectModel:
+    v = np.asarray(mesh.vertices, float)
+    info = ModelInfo(obj_id, float(np.linalg.norm(np.ptp(v, 0))), v.min(0), np.ptp(v, 0))
+    return ObjectModel(obj_id, v, np.asarray(mesh.faces, np.int64), info)
+
+
+def box_layout(size_m: tuple[float, float, float], xy: tuple[float, float] = (0.0, 0.0)) -> Layout:
+    """One box resting on the table at xy, its sides along the world axes."""
+    obj = SceneObject(1, 0, make_T(np.eye(3), [xy[0], xy[1], size_m[2] / 2]), model_of(trimesh.creation.box(size_m)))
+    return Layout("test/box", [obj], [])
+
+
+def top_grasp(center: tuple[float, float, float], width_m: float) -> Grasp:
+    return Grasp(make_T(R_TOP_DOWN, center), width_m, 1.0, np.zeros((2, 3)))
+
+
+@pytest.fixture(scope="module")
+def box_scene():
+    return build_scene(box_layout((0.05, 0.08, 0.12)))
+
+
+def test_grasp_across_narrow_side_lifts_and_survives_the_shake(box_scene) -> None:
+    res = grasp_trial(box_scene, 0, top_grasp((0.0, 0.0, 0.10), 0.05))
+    assert res.success, res
+    assert res.lifted_m == pytest.approx(SimConfig().lift_m, abs=0.01)
+    assert res.opening_m == pytest.approx(0.05, abs=0.003)  # the fingers stop at the box's 5 cm
+
+
+def test_grasp_beside_the_object_closes_on_air(box_scene) -> None:
+    res = grasp_trial(box_scene, 0, top_grasp((0.12, 0.0, 0.10), 0.05))
+    assert not res.success
+    assert res.finger_contacts == 0 and res.opening_m < 0.002 and abs(res.lifted_m) < 0.005
+
+
+def test_grasp_at_the_very_top_edge_slips() -> None:
+    # Fingertips 1 mm into a 3 cm tall block: the contact patch is a sliver, the shake shakes it out.
+    scene = build_scene(box_layout((0.05, 0.05, 0.03)))
+    res = grasp_trial(scene, 0, top_grasp((0.0, 0.0, 0.029), 0.05))
+    assert not res.success
+
+
+def test_too_heavy_for_five_newtons_slips() -> None:
+    # 2 fingers × 5 N × μ 1 = 10 N of friction cannot hold 2 kg (19.6 N).
+    cfg = SimConfig(density_kg_m3=5000.0, max_mass_kg=2.0)
+    scene = build_scene(box_layout((0.05, 0.08, 0.12)), cfg=cfg)
+    assert scene.object_masses_kg[0] == pytest.approx(2.0)
+    assert not grasp_trial(scene, 0, top_grasp((0.0, 0.0, 0.10), 0.05)).success
+
+
+def test_concave_ring_is_decomposed_and_keeps_its_hole() -> None:
+    from scipy.spatial import Delaunay
+
+    ring = trimesh.creation.annulus(r_min=0.06, r_max=0.07, height=0.05, sections=48)
+    pieces = collision_pieces(ring, SimConfig())
+    assert len(pieces) > 8
+    inside = lambda p: any(Delaunay(v).find_simplex(p) >= 0 for v, _ in pieces)  # noqa: E731
+    assert not inside(np.zeros(3))  # the hole stays open
+    assert inside(np.array([0.065, 0.0, 0.0])) and inside(np.array([0.0, -0.065, 0.02]))  # the wall is solid
+
+
+def test_convex_box_is_one_hull() -> None:
+    pieces = collision_pieces(trimesh.creation.box((0.05, 0.08, 0.12)), SimConfig())
+    assert len(pieces) == 1 and pieces[0][1] == pytest.approx(0.05 * 0.08 * 0.12)

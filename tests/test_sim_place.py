@@ -1,0 +1,49 @@
+"""Pick and place in MuJoCo: a carried box lands on its goal; a path through a can knocks it over."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from bopask.geometry import make_T
+from bopask.scene import Layout, SceneObject
+
+pytest.importorskip("mujoco")
+
+from bopask.sim.config import SimConfig  # noqa: E402
+from bopask.sim.place import pick_and_place  # noqa: E402
+from bopask.sim.scene import build_scene  # noqa: E402
+from test_sim_grasp import model_of, top_grasp  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def box_and_can():
+    box = SceneObject(1, 0, make_T(np.eye(3), [0, 0, 0.06]), model_of(trimesh.creation.box((0.05, 0.08, 0.12)), 1))
+    can = SceneObject(2, 0, make_T(np.eye(3), [0.15, 0.0, 0.05]),
+                      model_of(trimesh.creation.cylinder(radius=0.033, height=0.1, sections=32), 2))
+    return build_scene(Layout("test/box_and_can", [box, can], []))
+
+
+def test_box_carried_over_the_can_lands_on_the_goal(box_and_can) -> None:
+    path = np.array([[0, 0, 0.17], [0.15, 0.0, 0.16], [0.3, 0.0, 0.15]])  # bottom 6 cm over the can's top
+    r = pick_and_place(box_and_can, 0, top_grasp((0.0, 0.0, 0.10), 0.05), path)
+    assert r.success and r.grasped and r.knocked == (), r
+    assert r.error_m < 0.01
+
+
+def test_path_through_the_can_knocks_it_over(box_and_can) -> None:
+    path = np.array([[0, 0, 0.17], [0, 0, 0.03], [0.3, 0.0, 0.03]])  # sweeps the box through the can
+    r = pick_and_place(box_and_can, 0, top_grasp((0.0, 0.0, 0.10), 0.05), path)
+    assert not r.success and 1 in r.knocked
+
+
+def test_planned_pick_and_place_on_a_synthetic_scene(synth_root) -> None:
+    from bopask.sim.evaluate import dataset_layouts, layout_place_outcomes
+
+    layout = next(iter(dataset_layouts(synth_root, "test")))
+    outcomes = layout_place_outcomes(layout, SimConfig())
+    planned = [o for o in outcomes if o.planned]
+    assert len(planned) >= 3
+    assert sum(o.success for o in planned) >= 0.6 * len(planned), planned
+    assert all(o.error_m < 0.05 for o in planned if o.success)
