@@ -1,0 +1,87 @@
+"""`bopask world CAPTURE` / `bopask world ROOT --split S --scene N [--frame F]`: the estimated world frame."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import typer
+
+from bopask.app import app, emit_json
+from bopask.errors import InputError
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    path: Path  # a capture folder (holds camera.json), or a BOP dataset root when split and scene are given
+    split: str | None = None
+    scene: int | None = None
+    frame: int | None = None
+    seed: int = 0
+    use_given_world: bool = False
+    json: bool = False
+
+
+def _view_json(T_world_from_cam: np.ndarray) -> dict:
+    """SPEC's world keys of one view, derived from its pose: the table normal is world z in the camera."""
+    T = np.asarray(T_world_from_cam)
+    return {"T_world_from_cam": T.tolist(), "table_normal_cam": T[2, :3].tolist(), "camera_height_m": float(T[2, 3])}
+
+
+def world(cfg: WorldConfig) -> dict:
+    """World frame of a capture (SPEC keys), or of every static layout of a BOP scene."""
+    if cfg.split is None and cfg.scene is None and (cfg.path / "camera.json").is_file():
+        from bopask.io.capture import load_capture
+        from bopask.world.capture import capture_world
+
+        return capture_world(load_capture(cfg.path), cfg.seed).to_json()
+    from bopask.io.bop import BopDataset
+    from bopask.world.layouts import LayoutConfig, scene_layouts
+
+    if cfg.split is None or cfg.scene is None:
+        raise InputError("neither a capture (no camera.json) nor given --split and --scene for a BOP root",
+                         cfg.path)
+    ds = BopDataset(cfg.path)
+    skipped: list = []
+    lcfg = LayoutConfig(use_given_world=cfg.use_given_world, seed=cfg.seed)
+    layouts = scene_layouts(ds, cfg.split, cfg.scene, lcfg, None if cfg.frame is None else [cfg.frame], skipped)
+    out: dict = {"layouts": [], "skipped": [{"frame": e.path, "reason": e.message} for e in skipped]}
+    for lay in layouts:
+        meta = {k: lay.meta[k] for k in ("residual_m", "inliers", "depth_frames", "max_registration_dev_m")
+                if k in lay.meta}
+        out["layouts"].append({"key": lay.key, "world_source": lay.world_source, "objects": len(lay.objects),
+                               "views": [{"im_id": v.im_id} | _view_json(v.T_world_from_cam) for v in lay.views]}
+                              | meta)
+    if cfg.frame is not None and layouts:
+        lay = layouts[0]
+        out = _view_json(lay.views[0].T_world_from_cam) | {"inliers": int(lay.meta.get("inliers", 0)),
+                                                           "source": lay.world_source} | out
+    return out
+
+
+@app.command("world")
+def world_cmd(path: Path = typer.Argument(..., help="capture folder, or BOP dataset root with --split/--scene"),
+              split: str = typer.Option(None, "--split", help="BOP split (with a dataset root)"),
+              scene: int = typer.Option(None, "--scene", help="BOP scene id"),
+              frame: int = typer.Option(None, "--frame", help="only this image id"),
+              seed: int = typer.Option(0, "--seed", help="RANSAC seed"),
+              use_given_world: bool = typer.Option(False, "--use-given-world",
+                                                   help="use cam_R_w2c/cam_t_w2c where given instead of estimating"),
+              json: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
+    """Estimate the world frame (z up from the support plane) of a capture or of a BOP scene's layouts."""
+    cfg = WorldConfig(path, split, scene, frame, seed, use_given_world, json)
+    res = world(cfg)
+    if cfg.json:
+        emit_json(res)
+        return
+    if "layouts" not in res:
+        typer.echo(f"camera height {res['camera_height_m']:.3f} m, table normal (camera) "
+                   f"{np.round(res['table_normal_cam'], 3).tolist()}, {res['inliers']} inliers, "
+                   f"residual {res['residual_m'] * 1e3:.1f} mm")
+        return
+    for lay in res["layouts"]:
+        hs = ", ".join(f"{v['im_id']}: {v['camera_height_m']:.3f} m" for v in lay["views"])
+        typer.echo(f"{lay['key']} [{lay['world_source']}] {lay['objects']} objects; camera heights {hs}")
+    for s in res["skipped"]:
+        typer.echo(f"skipped {s['frame']}: {s['reason']}")

@@ -1,0 +1,1 @@
+"""Perception: clouds from depth and masks, normals, voxels, outliers, fusion, and segmentation sources."""

@@ -1,0 +1,51 @@
+"""A capture folder (one RGB-D view, SPEC) → a one-view Layout in its estimated world frame.
+
+Objects come from the capture's instance mask (obj_id = instance id, gt_idx 0, identity pose, no mesh):
+their observed points, filtered (no flying pixels, 6 mm voxels, outliers), with normals facing the camera.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bopask.geometry import transform_directions, transform_points
+from bopask.io.capture import Capture
+from bopask.perception.cloud import VOXEL_M, depth_to_cloud, estimate_normals, remove_outliers, voxel_down
+from bopask.perception.masks import instance_masks
+from bopask.scene import Layout, SceneObject, View
+from bopask.world.plane import PlaneConfig, WorldEstimate, world_from_depth
+
+MIN_OBJECT_POINTS = 10
+
+
+def capture_world(capture: Capture, seed: int = 0, cfg: PlaneConfig | None = None) -> WorldEstimate:
+    """The world frame of a capture: its support plane, with the instance mask (when any) as object pixels."""
+    return world_from_depth(capture.depth_m, capture.K, object_mask=capture.instance_mask, seed=seed, cfg=cfg)
+
+
+def capture_layout(capture: Capture, seed: int = 0, cfg: PlaneConfig | None = None) -> Layout:
+    """One-view Layout of a capture; without a mask.png it has no objects but a world frame all the same.
+
+    Raises FrameSkipped when no support plane is found.
+    """
+    est = capture_world(capture, seed, cfg)
+    T_wc = est.T_world_from_cam
+    objects, gt_idx_of = [], {}
+    ids, masks = instance_masks(capture.instance_mask) if capture.instance_mask is not None else ([], [])
+    skipped = []
+    for iid, m in zip(ids, masks, strict=True):
+        pts = voxel_down(depth_to_cloud(capture.depth_m, capture.K, m)[0], VOXEL_M)
+        pts = remove_outliers(pts)
+        if len(pts) < MIN_OBJECT_POINTS:
+            skipped.append(iid)
+            continue
+        nrm = estimate_normals(pts, k=20, radius=0.03)
+        gt_idx_of[len(objects)] = 0
+        objects.append(SceneObject(iid, 0, np.eye(4), None, transform_points(T_wc, pts),
+                                   transform_directions(T_wc, nrm), capture.labels.get(iid)))
+    scene_cam = voxel_down(depth_to_cloud(capture.depth_m, capture.K)[0], VOXEL_M)
+    view = View(0, capture.K, capture.width, capture.height, T_wc, gt_idx_of, None)
+    meta = {"world": est.to_json(), "residual_m": est.residual_m, "inliers": est.inliers,
+            "camera_height_m": est.camera_height_m, "objects_without_depth": skipped}
+    return Layout(f"capture/{capture.path.name}", objects, [view], transform_points(T_wc, scene_cam),
+                  est.source, meta)
