@@ -1,0 +1,66 @@
+"""`bopask generate BOP_ROOT --split SPLIT [--scenes IDS] [--frames IDS] --out OUT`: the QA dataset."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from bopask.app import app, emit_json
+from bopask.errors import InputError
+
+
+def parse_ids(text: str | None, what: str) -> tuple[int, ...] | None:
+    """'1,2,5-7' → (1, 2, 5, 6, 7); None or '' → None (all)."""
+    if not text:
+        return None
+    out: list[int] = []
+    try:
+        for part in text.split(","):
+            a, _, b = part.strip().partition("-")
+            out += range(int(a), int(b) + 1) if b else [int(a)]
+    except ValueError:
+        raise InputError(f"--{what} must be ids like 1,2,5-7, got {text!r}") from None
+    return tuple(sorted(set(out)))
+
+
+@app.command()
+def generate(root: Path = typer.Argument(..., help="BOP dataset root (models/ and split folders)"),
+             split: str = typer.Option("test", "--split", help="split folder, e.g. test, val, train_pbr"),
+             scenes: str = typer.Option("", "--scenes", help="scene ids, e.g. 1,2,5-7 (default: all)"),
+             frames: str = typer.Option("", "--frames", help="image ids (default: all)"),
+             out: Path = typer.Option(..., "--out", help="output folder (self-contained dataset)"),
+             seed: int = typer.Option(0, "--seed"),
+             coords: str = typer.Option("pixel", "--coords", help="pixel | normalized"),
+             dataset_name: str = typer.Option("", "--dataset-name", help="lmo, lm, ycbv, hope, tless, handal, ..."),
+             descriptions: Path = typer.Option(None, "--descriptions", help='JSON {"<obj_id>": ["name", ...]}'),
+             types: str = typer.Option("", "--types", help="comma-separated subset of the six types"),
+             llm_url: str = typer.Option("", "--llm-url", help="OpenAI-compatible API base for paraphrasing"),
+             llm_model: str = typer.Option("gpt-4o-mini", "--llm-model"),
+             no_progress: bool = typer.Option(False, "--no-progress"),
+             json: bool = typer.Option(False, "--json", help="print the manifest as one JSON object")) -> None:
+    """Write pose, grasp, trajectory, rearrangement, spatial and depth questions for a BOP dataset."""
+    from bopask.qa.config import GenerateConfig
+    from bopask.qa.generate import generate as run
+    from bopask.score.formats import QA_TYPES
+
+    if coords not in ("pixel", "normalized"):
+        raise InputError(f"--coords must be pixel or normalized, got {coords!r}")
+    wanted = tuple(t.strip() for t in types.split(",") if t.strip()) or QA_TYPES
+    bad = [t for t in wanted if t not in QA_TYPES]
+    if bad:
+        raise InputError(f"--types: unknown {bad}; choose from {', '.join(QA_TYPES)}")
+    if descriptions is not None and not descriptions.is_file():
+        raise InputError("descriptions file not found", descriptions)
+    cfg = GenerateConfig(root=root, split=split, out=out, scenes=parse_ids(scenes, "scenes"),
+                         frames=parse_ids(frames, "frames"), seed=seed, coords=coords,  # type: ignore[arg-type]
+                         dataset_name=dataset_name or None, descriptions=descriptions, types=wanted,
+                         llm_url=llm_url or None, llm_model=llm_model, progress=not no_progress)
+    m = run(cfg)
+    if json:
+        emit_json(m)
+        return
+    import sys
+
+    sys.stderr.write(f"wrote {m['records']} records to {out}/qa: "
+                     + ", ".join(f"{t} {n}" for t, n in m["counts"].items()) + "\n")

@@ -1,0 +1,1 @@
+"""Question-answer records: object descriptions, wording, per-type builders, `generate` and `ask`."""

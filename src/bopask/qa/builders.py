@@ -1,0 +1,170 @@
+"""Question builders, one per type: from a view's facts to items (structured target + who is named).
+
+Every builder returns at most `cfg.max_<type>` items, chosen with the given generator, in a stable
+order; it appends to `notes` why a candidate was dropped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bopask.geometry import project
+from bopask.grasp.gripper import FRANKA_HAND, keypoints_2d
+from bopask.qa.cache import LayoutCache
+from bopask.qa.config import GenerateConfig
+from bopask.qa.facts import ViewFacts
+from bopask.qa.masks import interior_point, mask_rle
+from bopask.relations.depth import depth_matrix
+from bopask.relations.spatial import spatial_matrix
+
+
+@dataclass
+class Item:
+    """One question before wording: its target (SPEC shape) and which objects its slots name."""
+
+    qtype: str
+    target: dict
+    refs: dict[str, int]  # slot ("obj", "src", "dst", "a", "b") → position k in the view's facts
+    rel: str | None = None
+    extra: dict = field(default_factory=dict)
+
+
+def _inst(f: ViewFacts, k: int) -> dict:
+    return {"obj_id": int(f.obj_id[k]), "gt_idx": int(f.gt_idx[k])}
+
+
+def _choose(items: list[Item], n: int, rng: np.random.Generator) -> list[Item]:
+    if len(items) <= n:
+        return items
+    keep = np.sort(rng.choice(len(items), size=n, replace=False))
+    return [items[i] for i in keep]
+
+
+def _in_random_order(f: ViewFacts, rng: np.random.Generator) -> list[int]:
+    """Askable positions in a random order: costly builders stop once they have enough."""
+    ks = np.flatnonzero(f.askable)
+    return [int(ks[i]) for i in rng.permutation(len(ks))]
+
+
+def pose_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cache: LayoutCache,
+               notes: list[str]) -> list[Item]:
+    out = []
+    for k in np.flatnonzero(f.askable):
+        c_cam = f.corners_cam(int(k))
+        uv = project(c_cam, f.view.K)
+        if not f.inside(uv):
+            notes.append("pose: box corners outside the image")
+            continue
+        out.append(Item("pose", _inst(f, k) | {"corners_2d": uv.tolist(), "corners_cam": c_cam.tolist()},
+                        {"obj": int(k)}))
+    return _choose(out, cfg.max_pose, rng)
+
+
+def grasp_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cache: LayoutCache,
+                notes: list[str]) -> list[Item]:
+    out: list[Item] = []
+    T_cam_from_world = f.view.T_cam_from_world
+    for k in _in_random_order(f, rng):
+        if len(out) >= cfg.max_grasp:
+            break
+        grasps = cache.grasps(f.index[k])
+        if not grasps:
+            notes.append("grasp: no collision-free grasp")
+            continue
+        for g in grasps[: cfg.grasp_top_k]:
+            T_cam_from_grasp = T_cam_from_world @ g.T_world_from_grasp
+            pts = keypoints_2d(T_cam_from_grasp, g.width_m, f.view.K, FRANKA_HAND)
+            if f.inside(np.array(list(pts.values()))) and T_cam_from_grasp[2, 3] > 0:
+                out.append(Item("grasp", _inst(f, k) | {"points_2d": pts, "T_cam_from_grasp": T_cam_from_grasp.tolist(),
+                                                        "width_m": float(g.width_m)}, {"obj": int(k)}))
+                break
+        else:
+            notes.append("grasp: no top grasp inside the image")
+    return sorted(out, key=lambda it: it.refs["obj"])
+
+
+def trajectory_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cache: LayoutCache,
+                     notes: list[str]) -> list[Item]:
+    ks = np.flatnonzero(f.askable)
+    pairs = [(int(a), int(b)) for a in ks for b in ks if a != b and f.ident[a] != f.ident[b]]
+    out: list[Item] = []
+    for p in rng.permutation(len(pairs))[: 3 * cfg.max_trajectory]:
+        if len(out) >= cfg.max_trajectory:
+            break
+        a, b = pairs[int(p)]
+        path = cache.path(f.index[a], f.index[b])
+        if path is None:
+            notes.append("trajectory: no collision-free path")
+            continue
+        uv = f.view.project_world(path)
+        if not f.inside(uv):
+            notes.append("trajectory: path leaves the image")
+            continue
+        out.append(Item("trajectory", {"from": _inst(f, a), "to": _inst(f, b), "path_2d": uv.tolist(),
+                                       "path_world": np.asarray(path).tolist()}, {"src": a, "dst": b}))
+    return sorted(out, key=lambda it: (it.refs["src"], it.refs["dst"]))
+
+
+def rearrangement_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cache: LayoutCache,
+                        notes: list[str]) -> list[Item]:
+    out: list[Item] = []
+    for k in _in_random_order(f, rng):
+        if len(out) >= cfg.max_rearrangement:
+            break
+        blockers = cache.blockers(f.index[k])
+        if blockers is None:
+            continue
+        rows = []
+        for b in blockers:
+            kb = f.k_of(b)
+            mask = None if kb is None else f.visible_mask(kb, cache.models)
+            if mask is None or not mask.any():
+                notes.append("rearrangement: a blocker is not visible")
+                break
+            rows.append(_inst(f, kb) | {"point_2d": interior_point(mask), "mask_rle": mask_rle(mask)})
+        else:
+            out.append(Item("rearrangement", _inst(f, k) | {"blockers": rows}, {"obj": int(k)}))
+    return sorted(out, key=lambda it: it.refs["obj"])
+
+
+def _pair_items(qtype: str, matrices: dict[str, np.ndarray], axes: list[tuple[str, str]], f: ViewFacts,
+                n_max: int, rng: np.random.Generator) -> list[Item]:
+    """Balanced yes/no items: each clear (pair, axis) fact is asked once, alternately as a yes and a no."""
+    ks = np.flatnonzero(f.askable)
+    def labels(p: int, q: int, ax: tuple[str, str]) -> set[int]:
+        return {int(matrices[r][a, b]) for r in ax for a, b in ((p, q), (q, p))}
+
+    # A fact is asked only when it can be phrased both as a yes and as a no (two objects side by side
+    # on the table are "not above" each other either way: no yes to balance it).
+    facts = [(int(p), int(q), ax) for i, p in enumerate(ks) for q in ks[i + 1:] for ax in axes
+             if f.ident[p] != f.ident[q] and {0, 1} <= labels(p, q, ax)]
+    order = rng.permutation(len(facts))[:n_max]
+    want = bool(rng.integers(2))
+    out = []
+    for j in order:
+        p, q, ax = facts[int(j)]
+        options = [(a, b, r) for r in ax for a, b in ((p, q), (q, p)) if (matrices[r][a, b] == 1) == want]
+        a, b, r = options[int(rng.integers(len(options)))]
+        out.append(Item(qtype, {"a": _inst(f, a), "b": _inst(f, b), "relation": r, "label": want},
+                        {"a": a, "b": b}, rel=r))
+        want = not want
+    return out
+
+
+def spatial_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cache: LayoutCache,
+                  notes: list[str]) -> list[Item]:
+    M = spatial_matrix(f.lo_world, f.hi_world, f.view.T_world_from_cam, f.view.K, cfg.relations)
+    return _pair_items("spatial", M, [("left_of", "right_of"), ("in_front_of", "behind"), ("above", "below")],
+                       f, cfg.max_spatial, rng)
+
+
+def depth_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cache: LayoutCache,
+                notes: list[str]) -> list[Item]:
+    M = depth_matrix((f.lo_world + f.hi_world) / 2, f.view.T_world_from_cam, cfg.relations)
+    return _pair_items("depth", M, [("farther", "closer")], f, cfg.max_depth, rng)
+
+
+BUILDERS = {"pose": pose_items, "grasp": grasp_items, "trajectory": trajectory_items,
+            "rearrangement": rearrangement_items, "spatial": spatial_items, "depth": depth_items}

@@ -1,0 +1,61 @@
+"""`GenerateConfig`: everything that decides what `generate` writes; the manifest records it whole."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Literal
+
+from bopask.relations.spatial import RelationConfig
+from bopask.score.formats import QA_TYPES
+
+Coords = Literal["pixel", "normalized"]
+
+
+@dataclass(frozen=True)
+class GenerateConfig:
+    """Options of `bopask generate` (and of `ask`, which uses the same builders)."""
+
+    root: Path = Path(".")
+    split: str = "test"
+    out: Path = Path("qa_out")
+    scenes: tuple[int, ...] | None = None  # None: every scene of the split
+    frames: tuple[int, ...] | None = None  # None: every frame
+    seed: int = 0
+    coords: Coords = "pixel"
+    dataset_name: str | None = None  # None: the root folder's name (lmo, lm, ycbv, hope, tless, handal, ...)
+    descriptions: Path | None = None  # user JSON {"<obj_id>": ["name", "phrase", ...]} overriding the tables
+    types: tuple[str, ...] = QA_TYPES
+    max_pose: int = 8  # questions per frame and type
+    max_grasp: int = 4
+    max_trajectory: int = 2
+    max_rearrangement: int = 2
+    max_spatial: int = 6
+    max_depth: int = 4
+    grasp_top_k: int = 5  # best grasps tried per object, the first whose points lie in the image is asked
+    relations: RelationConfig = field(default_factory=RelationConfig)
+    use_given_world: bool = True  # cam_R_w2c/cam_t_w2c where the dataset gives them, else estimated
+    layout_tol_m: float = 0.01  # frames whose objects moved more than this start a new layout [m]
+    llm_url: str | None = None  # OpenAI-compatible endpoint (…/v1) for the optional paraphraser
+    llm_model: str = "gpt-4o-mini"
+    llm_cache: Path | None = None  # on-disk cache of paraphrases (default OUT/llm_cache)
+    link_images: bool = True  # hard-link images into OUT when the filesystem allows, else copy
+    progress: bool = True  # progress bar on stderr
+
+    def max_of(self, qtype: str) -> int:
+        return int(getattr(self, f"max_{qtype}"))
+
+    def layout_config(self):  # -> bopask.world.layouts.LayoutConfig (imported late: it pulls open3d)
+        from bopask.world.layouts import LayoutConfig
+
+        return LayoutConfig(tol_m=self.layout_tol_m, use_given_world=self.use_given_world, seed=self.seed)
+
+    def to_json(self) -> dict:
+        """JSON form for the manifest (paths as strings)."""
+        d = asdict(self)
+        for k, v in d.items():
+            if isinstance(v, Path):
+                d[k] = str(v)
+            elif isinstance(v, tuple):
+                d[k] = list(v)
+        return d
