@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PIL import Image
-
 from tests.conftest import REPO
 
 BOPASK = str(REPO / ".venv" / "bin" / "bopask")
@@ -35,9 +34,9 @@ def assert_bad_input(p: subprocess.CompletedProcess, names: str) -> None:
 def _write_tree(root: Path) -> Path:
     """One scene, one frame, one cube of 50 mm 500 mm in front of the camera; valid as written."""
     (root / "models").mkdir(parents=True)
-    from bopask.io.models import write_ply
-
     import trimesh
+
+    from bopask.io.models import write_ply
 
     box = trimesh.creation.box((50, 50, 50))
     write_ply(root / "models" / "obj_000001.ply", box.vertices, box.faces, box.vertex_normals,

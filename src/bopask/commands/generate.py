@@ -38,12 +38,20 @@ def generate(root: Path = typer.Argument(..., help="BOP dataset root (models/ an
              llm_url: str = typer.Option("", "--llm-url", help="OpenAI-compatible API base for paraphrasing"),
              llm_model: str = typer.Option("gpt-4o-mini", "--llm-model"),
              no_progress: bool = typer.Option(False, "--no-progress"),
+             workers: int = typer.Option(1, "--workers", help="worker processes (local) or CPUs (ray)"),
+             engine: str = typer.Option("local", "--engine", help="local | ray"),
+             address: str = typer.Option("", "--address", help="Ray cluster address (default: a local Ray)"),
+             overwrite: bool = typer.Option(False, "--overwrite", help="drop stored units and start over"),
              json: bool = typer.Option(False, "--json", help="print the manifest as one JSON object")) -> None:
     """Write pose, grasp, trajectory, rearrangement, spatial and depth questions for a BOP dataset."""
     from bopask.qa.config import GenerateConfig
     from bopask.qa.generate import generate as run
     from bopask.score.formats import QA_TYPES
 
+    if engine not in ("local", "ray"):
+        raise InputError(f"--engine must be local or ray, got {engine!r}")
+    if workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers}")
     if coords not in ("pixel", "normalized"):
         raise InputError(f"--coords must be pixel or normalized, got {coords!r}")
     wanted = tuple(t.strip() for t in types.split(",") if t.strip()) or QA_TYPES
@@ -55,12 +63,18 @@ def generate(root: Path = typer.Argument(..., help="BOP dataset root (models/ an
     cfg = GenerateConfig(root=root, split=split, out=out, scenes=parse_ids(scenes, "scenes"),
                          frames=parse_ids(frames, "frames"), seed=seed, coords=coords,  # type: ignore[arg-type]
                          dataset_name=dataset_name or None, descriptions=descriptions, types=wanted,
-                         llm_url=llm_url or None, llm_model=llm_model, progress=not no_progress)
+                         llm_url=llm_url or None, llm_model=llm_model, progress=not no_progress,
+                         engine=engine, workers=workers, address=address or None,  # type: ignore[arg-type]
+                         overwrite=overwrite)
     m = run(cfg)
     if json:
         emit_json(m)
         return
-    import sys
+    from rich.console import Console
 
-    sys.stderr.write(f"wrote {m['records']} records to {out}/qa: "
-                     + ", ".join(f"{t} {n}" for t, n in m["counts"].items()) + "\n")
+    run_ = m["run"]
+    con = Console(stderr=True)
+    con.print(f"wrote {m['records']} records to {out}/qa: " + ", ".join(f"{t} {n}" for t, n in m["counts"].items()))
+    con.print(f"{run_['frames']} frames in {run_['layouts']} layouts ({run_['units_resumed']} resumed), "
+              f"{run_['seconds']:.1f} s: {run_['frames_per_s']} frames/s, {run_['records_per_s']} records/s; "
+              f"{run_['frames_skipped']} frames skipped (reasons in manifest.json)")

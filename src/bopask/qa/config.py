@@ -41,6 +41,11 @@ class GenerateConfig:
     llm_cache: Path | None = None  # on-disk cache of paraphrases (default OUT/llm_cache)
     link_images: bool = True  # hard-link images into OUT when the filesystem allows, else copy
     progress: bool = True  # progress bar on stderr
+    engine: Literal["local", "ray"] = "local"  # how units run: a local process pool, or Ray
+    workers: int = 1  # processes (local) or CPUs (ray); 1 = in this process
+    address: str | None = None  # Ray cluster address; None starts a local Ray instance
+    overwrite: bool = False  # drop stored units and start over
+    skip_bad_scenes: bool = True  # a scene whose files are malformed is skipped and reported, not fatal
 
     def max_of(self, qtype: str) -> int:
         return int(getattr(self, f"max_{qtype}"))

@@ -1,20 +1,24 @@
 """The `generate` driver: BOP scenes → layouts (the work units) → records → a self-contained OUT.
 
-Each unit's records are written to `OUT/units/<layout key>.jsonl` through a temporary file renamed
-when complete, so an interrupted run resumes where it stopped (units of an identical configuration
-are kept); then `assemble` writes `OUT/qa/<type>.jsonl` in (scene, image, type, k) order, links or
-copies the images, and writes `OUT/manifest.json`. Same configuration → byte-identical files.
+Units are the static layouts of each scene (`scene_frame_groups`, from the GT poses alone). They run on
+an engine (in-process, a local process pool, or Ray); each unit's records are stored in
+`OUT/.units/` through a temporary file renamed when complete, so a killed run resumes where it stopped
+(units of an identical configuration are kept). `assemble` then writes `OUT/qa/<type>.jsonl` in
+(scene, image, type, k) order, links or copies the images, and `OUT/manifest.json`. The same
+configuration gives byte-identical files whatever the engine and worker count; only `manifest.run`
+(timings) differs between runs.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import os
 import platform
-import shutil
 import sys
+import time
 from collections import Counter
+from dataclasses import dataclass
+from functools import lru_cache, partial
 from pathlib import Path
 
 from bopask import __version__
@@ -22,11 +26,12 @@ from bopask.errors import FrameSkipped, InputError
 from bopask.io.bop import BopDataset
 from bopask.qa.config import GenerateConfig
 from bopask.qa.records import dataset_name, image_relpath, layout_records
-from bopask.scene import Layout
+from bopask.scale.engine import EngineConfig, map_units
+from bopask.scale.store import UnitStore, atomic_copy, atomic_write_text
 from bopask.score.formats import QA_TYPES
 
 # Options that do not change what is written.
-_NEUTRAL = ("out", "progress", "link_images", "llm_cache")
+_NEUTRAL = ("out", "progress", "link_images", "llm_cache", "engine", "workers", "address", "overwrite")
 
 
 def config_hash(cfg: GenerateConfig) -> str:
@@ -38,41 +43,48 @@ def _dump_line(rec: dict) -> str:
     return json.dumps(rec, ensure_ascii=False, separators=(", ", ": ")) + "\n"
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+@dataclass(frozen=True)
+class Unit:
+    """One work unit: a static layout of a scene, as its image ids."""
+
+    scene_id: int
+    frames: tuple[int, ...]
+
+    @property
+    def id(self) -> str:
+        return f"{self.scene_id:06d}/layout_{self.frames[0]:06d}"
 
 
-def unit_path(units_dir: Path, layout: Layout) -> Path:
-    return units_dir / (layout.key.replace("/", "__") + ".jsonl")
+@lru_cache(maxsize=4)
+def _dataset(root: str, name: str | None) -> BopDataset:
+    # One reader per worker process, so scene JSON and models are parsed once per process.
+    return BopDataset(root, name=name)
 
 
-def run_unit(ds: BopDataset, layout: Layout, cfg: GenerateConfig, path: Path) -> Path:
-    """Write one layout's records (JSONL) and its side file (notes, images, layout meta); returns `path`."""
-    notes: list[dict] = []
-    recs = layout_records(ds, layout, cfg, notes)
+def _skip_row(e: FrameSkipped) -> dict:
+    parts = (e.path or "").split("/")
+    try:
+        return {"scene_id": int(parts[-2]), "im_id": int(parts[-1]), "reason": e.message}
+    except (IndexError, ValueError):
+        return {"frame": e.path, "reason": e.message}
+
+
+def unit_job(cfg: GenerateConfig, unit: Unit) -> dict:
+    """Records of one unit (pure given the dataset on disk): {"records": JSONL text, "side": {...}}."""
+    from bopask.world.layouts import scene_layouts
+
+    ds = _dataset(str(cfg.root), cfg.dataset_name)
+    errs: list[FrameSkipped] = []
+    layouts = scene_layouts(ds, cfg.split, unit.scene_id, cfg.layout_config(), frames=list(unit.frames), skipped=errs)
     name = dataset_name(ds, cfg)
-    images = {image_relpath(v, name, v.frame.split, v.frame.scene_id): str(v.frame.rgb_path)
-              for v in layout.views if v.frame is not None}
-    side = {"layout": layout.key, "frames": sorted(v.im_id for v in layout.views), "world_source": layout.world_source,
-            "notes": notes, "images": images}
-    _write_atomic(path.with_suffix(".side.json"), json.dumps(side, sort_keys=True))
-    _write_atomic(path, "".join(_dump_line(r) for r in recs))
-    return path
-
-
-def _place_image(src: Path, dst: Path, link: bool) -> None:
-    if dst.exists():
-        return
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    if link:
-        try:
-            os.link(src, dst)
-            return
-        except OSError:
-            pass  # another filesystem, or links not allowed: copy
-    shutil.copyfile(src, dst)
+    recs, notes, images, lays = [], [], {}, []
+    for lay in layouts:
+        recs += layout_records(ds, lay, cfg, notes)
+        images |= {image_relpath(v, name, v.frame.split, v.frame.scene_id): str(v.frame.rgb_path)
+                   for v in lay.views if v.frame is not None}
+        lays.append({"layout": lay.key, "frames": sorted(v.im_id for v in lay.views), "world_source": lay.world_source})
+    side = {"layouts": lays, "notes": notes, "images": images, "skipped": [_skip_row(e) for e in errs]}
+    return {"records": "".join(_dump_line(r) for r in recs), "side": side}
 
 
 def _frames_of(ds: BopDataset, cfg: GenerateConfig, scene_id: int) -> tuple[list[int], list[dict]]:
@@ -84,38 +96,53 @@ def _frames_of(ds: BopDataset, cfg: GenerateConfig, scene_id: int) -> tuple[list
             [{"scene_id": scene_id, "im_id": int(i), "reason": "not in the scene"} for i in cfg.frames if i not in have])
 
 
-def _skip_row(e: FrameSkipped) -> dict:
-    parts = (e.path or "").split("/")
-    try:
-        return {"scene_id": int(parts[-2]), "im_id": int(parts[-1]), "reason": e.message}
-    except (IndexError, ValueError):
-        return {"frame": e.path, "reason": e.message}
+def plan_units(ds: BopDataset, cfg: GenerateConfig, scene_ids: list[int]) -> tuple[list[Unit], list[dict], int]:
+    """The work units of the run, the frames skipped before any unit runs, and the frames requested."""
+    from bopask.world.layouts import scene_frame_groups
+
+    units, skipped, requested = [], [], 0
+    for s in scene_ids:
+        ids, bad = _frames_of(ds, cfg, s)
+        requested += len(ids) + len(bad)
+        skipped += bad
+        errs: list[FrameSkipped] = []
+        try:
+            groups = scene_frame_groups(ds, cfg.split, s, cfg.layout_config(), frames=ids, skipped=errs)
+        except InputError as e:
+            if not cfg.skip_bad_scenes:
+                raise
+            skipped += [{"scene_id": s, "im_id": i, "reason": e.line()} for i in ids]
+            continue
+        skipped += [_skip_row(e) for e in errs]
+        units += [Unit(s, tuple(g)) for g in groups]
+    return units, skipped, requested
 
 
-def assemble(out: Path, unit_files: list[Path], link_images: bool) -> dict:
-    """Merge unit files into OUT/qa/<type>.jsonl (sorted), place images; returns counts and notes."""
-    recs, notes, layouts, images = [], [], [], {}
-    for p in unit_files:
-        side = json.loads(p.with_suffix(".side.json").read_text(encoding="utf-8"))
-        recs += [json.loads(line) for line in p.read_text(encoding="utf-8").splitlines() if line]
+def assemble(out: Path, results: list[dict], link_images: bool) -> dict:
+    """Merge unit results into OUT/qa/<type>.jsonl (sorted), place images; returns counts and notes."""
+    recs, notes, layouts, images, skipped = [], [], [], {}, []
+    for res in results:
+        side = res["side"]
+        recs += [json.loads(line) for line in res["records"].splitlines() if line]
         notes += side["notes"]
         images |= side["images"]
-        layouts.append({k: side[k] for k in ("layout", "frames", "world_source")})
+        layouts += side["layouts"]
+        skipped += side["skipped"]
     recs.sort(key=lambda r: (r["scene_id"], r["im_id"], QA_TYPES.index(r["type"]), int(r["id"].rsplit("/", 1)[1])))
+    for rel in sorted({r["image"] for r in recs}):
+        atomic_copy(Path(images[rel]), out / rel, link=link_images)
     qa = out / "qa"
     qa.mkdir(parents=True, exist_ok=True)
     counts = Counter(r["type"] for r in recs)
     for t in QA_TYPES:
-        _write_atomic(qa / f"{t}.jsonl", "".join(_dump_line(r) for r in recs if r["type"] == t))
-    for rel in sorted({r["image"] for r in recs}):
-        _place_image(Path(images[rel]), out / rel, link_images)
+        atomic_write_text(qa / f"{t}.jsonl", "".join(_dump_line(r) for r in recs if r["type"] == t))
     grouped: dict[tuple[str, str], list] = {}
     for n in notes:
         grouped.setdefault((n["type"], n["reason"]), []).append([n["scene_id"], n["im_id"]])
     skipped_q = [{"type": t, "reason": r, "count": len(fr), "frames": sorted(fr)} for (t, r), fr in sorted(grouped.items())]
     with_q = {(r["scene_id"], r["im_id"]) for r in recs}
     return {"counts": {t: counts.get(t, 0) for t in QA_TYPES}, "records": len(recs), "layouts": layouts,
-            "frames_with_questions": len(with_q), "skipped_questions": skipped_q}
+            "frames_with_questions": len(with_q), "skipped_questions": skipped_q, "skipped_frames": skipped}
 
 
 def _versions() -> dict:
@@ -130,8 +157,7 @@ def generate(cfg: GenerateConfig) -> dict:
     """Write the dataset of `cfg` under cfg.out and return its manifest (also OUT/manifest.json)."""
     from tqdm import tqdm
 
-    from bopask.world.layouts import scene_layouts
-
+    t0 = time.perf_counter()
     ds = BopDataset(cfg.root, name=cfg.dataset_name)
     if not ds.has_models:
         raise InputError("no models/models_info.json: generate needs the object models", ds.root / "models")
@@ -139,43 +165,45 @@ def generate(cfg: GenerateConfig) -> dict:
     for s in scene_ids:
         ds.scene(cfg.split, s)  # raises InputError naming the valid scenes
     out = Path(cfg.out)
-    units = out / "units"
+    store = UnitStore(out)
     h = config_hash(cfg)
-    stamp = units / "config_hash.txt"
-    if units.is_dir() and (not stamp.is_file() or stamp.read_text().strip() != h):
-        shutil.rmtree(units)  # units of another configuration cannot be reused
-    units.mkdir(parents=True, exist_ok=True)
-    stamp.write_text(h + "\n")
-    frames_per_scene = {s: _frames_of(ds, cfg, s) for s in scene_ids}
-    skipped = [row for _, bad in frames_per_scene.values() for row in bad]
-    n_frames = sum(len(ids) for ids, _ in frames_per_scene.values())
-    unit_files = []
-    with tqdm(total=n_frames, desc="generate", unit="frame", file=sys.stderr, disable=not cfg.progress) as bar:
-        for s in scene_ids:
-            ids, _ = frames_per_scene[s]
-            errs: list[FrameSkipped] = []
-            layouts = scene_layouts(ds, cfg.split, s, cfg.layout_config(), frames=ids, skipped=errs)
-            skipped += [_skip_row(e) for e in errs]
-            bar.update(len(errs))
-            for lay in layouts:
-                p = unit_path(units, lay)
-                unit_files.append(p if p.is_file() and p.with_suffix(".side.json").is_file()
-                                  else run_unit(ds, lay, cfg, p))
-                bar.update(len(lay.views))
-    summary = assemble(out, unit_files, cfg.link_images)
+    stamp = store.dir / "config_hash.txt"
+    if cfg.overwrite or (store.dir.is_dir() and (not stamp.is_file() or stamp.read_text().strip() != h)):
+        store.clear()  # units of another configuration cannot be reused
+    store.sweep_temporaries()
+    atomic_write_text(stamp, h + "\n")
+    units, skipped, requested = plan_units(ds, cfg, scene_ids)
+    todo = [u for u in units if not store.is_done(u.id)]
+    engine = EngineConfig(cfg.engine, cfg.workers, cfg.address)
+    n_todo = sum(len(u.frames) for u in todo)
+    with tqdm(total=n_todo, desc="generate", unit="frame", file=sys.stderr, disable=not cfg.progress) as bar:
+        for i, res in map_units(partial(unit_job, cfg), todo, engine):
+            store.save(todo[i].id, res)
+            bar.update(len(todo[i].frames))
+    summary = assemble(out, [store.load(u.id) for u in units], cfg.link_images)
+    skipped += summary["skipped_frames"]
+    elapsed = time.perf_counter() - t0
+    n_frames = sum(len(u.frames) for u in units)
     manifest = {
         "tool": "bopask generate", "version": __version__, "versions": _versions(),
         "config": cfg.to_json(), "config_hash": h,
         "seeds": {"seed": cfg.seed, "per_question": "numpy SeedSequence([seed, crc32('dataset/split/scene/im/type')])",
                   "per_path": "SeedSequence([seed, crc32('layout key/i/j')])", "layouts": cfg.seed},
         "source": {"root": str(cfg.root), "dataset": dataset_name(ds, cfg), "split": cfg.split, "scenes": scene_ids,
-                   "frames_requested": n_frames + sum(len(b) for _, b in frames_per_scene.values())},
+                   "frames_requested": requested},
         "counts": summary["counts"], "records": summary["records"],
         "frames_with_questions": summary["frames_with_questions"],
         "files": {t: f"qa/{t}.jsonl" for t in QA_TYPES},
         "layouts": summary["layouts"],
         "skipped": {"frames": sorted(skipped, key=lambda r: (r.get("scene_id", -1), r.get("im_id", -1))),
                     "questions": summary["skipped_questions"]},
+        # The one part that differs between runs: how this run went.
+        "run": {"engine": cfg.engine, "workers": cfg.workers, "units": len(units), "units_computed": len(todo),
+                "units_resumed": len(units) - len(todo), "frames": n_frames, "layouts": len(summary["layouts"]),
+                "records": summary["records"], "records_per_type": summary["counts"],
+                "frames_skipped": len(skipped), "seconds": round(elapsed, 3),
+                "frames_per_s": round(n_frames / elapsed, 3) if elapsed > 0 else None,
+                "records_per_s": round(summary["records"] / elapsed, 3) if elapsed > 0 else None},
     }
-    _write_atomic(out / "manifest.json", json.dumps(manifest, indent=1) + "\n")
+    atomic_write_text(out / "manifest.json", json.dumps(manifest, indent=1) + "\n")
     return manifest

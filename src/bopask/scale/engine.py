@@ -44,6 +44,10 @@ def _run_local_pool(fn: Callable[[Any], Any], units: Sequence[Any], workers: int
                     pending[pool.submit(fn, nxt[1])] = nxt[0]
 
 
+def _apply(fn: Callable[[Any], Any], unit: Any) -> Any:
+    return fn(unit)
+
+
 def _run_ray(fn: Callable[[Any], Any], units: Sequence[Any], workers: int, address: str | None) -> Iterator[tuple[int, Any]]:
     import ray
 
@@ -56,8 +60,10 @@ def _run_ray(fn: Callable[[Any], Any], units: Sequence[Any], workers: int, addre
             ray.init(num_cpus=max(1, workers), **kw)
         started = True
     try:
-        remote = ray.remote(fn)
-        refs = {remote.remote(u): i for i, u in enumerate(units)}
+        # ray.remote takes plain functions only; a functools.partial travels as an argument.
+        remote = ray.remote(_apply)
+        fn_ref = ray.put(fn)
+        refs = {remote.remote(fn_ref, u): i for i, u in enumerate(units)}
         pending = list(refs)
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)

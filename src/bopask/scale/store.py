@@ -39,13 +39,16 @@ def atomic_write_text(path: Path, text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def atomic_copy(src: Path, dst: Path) -> None:
-    """Copy (or hard-link when on the same device) src to dst atomically; dst left alone if it exists."""
+def atomic_copy(src: Path, dst: Path, link: bool = True) -> None:
+    """Hard-link (when `link` and the filesystem allows) or copy src to dst atomically; an existing dst is kept."""
     if dst.exists():
         return
     dst.parent.mkdir(parents=True, exist_ok=True)
     tmp = dst.with_name(dst.name + f".tmp{os.getpid()}")
+    tmp.unlink(missing_ok=True)
     try:
+        if not link:
+            raise OSError("copy requested")
         os.link(src, tmp)
     except OSError:
         shutil.copyfile(src, tmp)

@@ -176,14 +176,9 @@ def _world_of_group(g: _Group, models: ModelSet, cfg: LayoutConfig
     return est.T_world_from_cam, est, cloud, depth_ids, meta
 
 
-def scene_layouts(ds: BopDataset, split: str, scene_id: int, cfg: LayoutConfig | None = None,
-                  frames: list[int] | None = None, skipped: list[FrameSkipped] | None = None) -> list[Layout]:
-    """The static layouts of one BOP scene (optionally only the frames `frames`), each with its world frame.
-
-    Frames without any GT instance that has a model, or that cannot get a world frame, are appended to
-    `skipped` (when given) as FrameSkipped naming the frame and the reason.
-    """
-    cfg = cfg or LayoutConfig()
+def _usable_frames(ds: BopDataset, split: str, scene_id: int, frames: list[int] | None,
+                   skipped: list[FrameSkipped] | None) -> tuple[list[Frame], dict[int, list[int]]]:
+    """Frames with at least one GT instance that has a model, and the model-less object ids per frame."""
     sc = ds.scene(split, scene_id)
     models = ds.models
     ids = sc.im_ids if frames is None else [i for i in sc.im_ids if i in set(frames)]
@@ -198,6 +193,30 @@ def scene_layouts(ds: BopDataset, split: str, scene_id: int, cfg: LayoutConfig |
                 skipped.append(FrameSkipped("no GT instance with an object model", fr.key))
             continue
         usable.append(fr)
+    return usable, missing
+
+
+def scene_frame_groups(ds: BopDataset, split: str, scene_id: int, cfg: LayoutConfig | None = None,
+                       frames: list[int] | None = None, skipped: list[FrameSkipped] | None = None) -> list[list[int]]:
+    """The static layouts of a scene as lists of image ids, from the GT poses alone (cheap: no depth read).
+
+    `scene_layouts(..., frames=group)` on one of these groups gives exactly that one layout, so the groups
+    are the work units of `generate`.
+    """
+    usable, _ = _usable_frames(ds, split, scene_id, frames, skipped)
+    return [[fr.im_id for fr, _, _ in g.members] for g in _group_frames(usable, ds.models, cfg or LayoutConfig())]
+
+
+def scene_layouts(ds: BopDataset, split: str, scene_id: int, cfg: LayoutConfig | None = None,
+                  frames: list[int] | None = None, skipped: list[FrameSkipped] | None = None) -> list[Layout]:
+    """The static layouts of one BOP scene (optionally only the frames `frames`), each with its world frame.
+
+    Frames without any GT instance that has a model, or that cannot get a world frame, are appended to
+    `skipped` (when given) as FrameSkipped naming the frame and the reason.
+    """
+    cfg = cfg or LayoutConfig()
+    models = ds.models
+    usable, missing = _usable_frames(ds, split, scene_id, frames, skipped)
     out = []
     for g in _group_frames(usable, models, cfg):
         try:
@@ -218,6 +237,7 @@ def scene_layouts(ds: BopDataset, split: str, scene_id: int, cfg: LayoutConfig |
         if est is not None:
             meta |= {"residual_m": est.residual_m, "inliers": est.inliers, "camera_height_m": est.camera_height_m,
                      "world": {k: v for k, v in est.to_json().items() if k != "T_world_from_cam"}}
-        key = f"{ds.name}/{split}/{scene_id:06d}/layout_{len(out):03d}"
+        # Named by its first frame, so a layout computed alone (one work unit) has the same key.
+        key = f"{ds.name}/{split}/{scene_id:06d}/layout_{views[0].im_id:06d}"
         out.append(Layout(key, objects, views, pts_w, "given" if est is None else est.source, meta))
     return out

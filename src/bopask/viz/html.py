@@ -1,0 +1,223 @@
+"""The report page: one self-contained HTML file (inline CSS and JS, figures as data URIs).
+
+Nothing is fetched from a network: thumbnails are relative paths under the report folder. Gallery
+filters (type, scene, answer, and result when predictions are given) run in vanilla JS; a URL query
+such as `index.html?type=grasp&scene=...` sets them when the page opens.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from html import escape
+
+MAX_TEXT_CHARS = 400
+
+
+@dataclass(frozen=True)
+class Card:
+    """One sample of the gallery (or of the worst cases): an overlay thumbnail and its texts."""
+
+    id: str
+    type: str
+    scene: str
+    answer_class: str  # yes / no / points
+    image_rel: str  # relative to the report folder: the truth (and, in the gallery, the prediction)
+    question: str
+    answer: str
+    prediction: str | None = None
+    metrics: Mapping[str, object] = field(default_factory=dict)
+    result: str | None = None  # pass / fail / invalid, when predictions are given
+    pred_image_rel: str | None = None  # a second image, truth and prediction, shown beside the first
+
+
+@dataclass(frozen=True)
+class ReportPage:
+    title: str
+    summary: Mapping[str, object]
+    manifest: Mapping[str, object]
+    plots: Mapping[str, str]  # title → data URI
+    gallery: Sequence[Card]
+    scores: Mapping[str, object] | None = None  # bopask.score output
+    worst: Mapping[str, Sequence[Card]] | None = None  # type → worst cards, worst first
+
+
+CSS = """
+body{font-family:system-ui,-apple-system,"Segoe UI",sans-serif;margin:0;background:#f4f5f7;color:#1d1f23}
+header{background:#1d2733;color:#fff;padding:14px 24px}header h1{margin:0;font-size:22px}
+header p{margin:4px 0 0;color:#b9c3cf;font-size:13px}
+main{padding:12px 24px 40px}section{margin-top:22px}h2{font-size:18px;border-bottom:1px solid #ccd;padding-bottom:4px}
+table{border-collapse:collapse;font-size:13px;background:#fff}td,th{border:1px solid #d5d8de;padding:3px 8px;text-align:right}
+th{background:#e9ecf1}td:first-child,th:first-child{text-align:left}
+.plots{display:flex;flex-wrap:wrap;gap:10px}.plots figure{margin:0;background:#fff;border:1px solid #d5d8de;padding:4px}
+.plots img{width:360px;height:auto;display:block}.plots figcaption{font-size:12px;color:#555;text-align:center}
+.filters{display:flex;flex-wrap:wrap;gap:14px;align-items:center;background:#fff;border:1px solid #d5d8de;padding:8px 12px;
+position:sticky;top:0;z-index:2}.filters label{font-size:13px}.filters select{margin-left:4px}
+.grid{display:grid;grid-template-columns:repeat(auto-fill,minmax(300px,1fr));gap:12px;margin-top:10px}
+.card{background:#fff;border:1px solid #d5d8de;border-radius:6px;padding:8px;display:flex;flex-direction:column;gap:4px;
+font-size:12px}.card[hidden]{display:none}.card img{width:100%;height:auto;border-radius:3px;background:#222}
+.card .id{font-family:ui-monospace,monospace;color:#555;word-break:break-all}.card .q{font-weight:600}
+.card pre{white-space:pre-wrap;word-break:break-all;margin:0;background:#f0f2f5;padding:4px;border-radius:3px;
+font-size:11px}.tag{display:inline-block;border-radius:3px;padding:0 5px;color:#fff;font-size:11px;margin-right:4px}
+.t-type{background:#4c72b0}.t-pass{background:#2e8b57}.t-fail{background:#c44e52}.t-invalid{background:#777}
+.legend span{display:inline-block;width:12px;height:12px;vertical-align:middle;margin:0 4px 0 10px}
+.worst{grid-template-columns:repeat(auto-fill,minmax(440px,1fr))}
+.pair{display:grid;grid-template-columns:1fr 1fr;gap:4px}.pair figure{margin:0}
+.pair figcaption{text-align:center;color:#555}#no-match{color:#c44e52}
+details pre{max-height:320px;overflow:auto;background:#fff;border:1px solid #d5d8de;padding:6px;font-size:11px}
+"""
+
+JS = """
+(function () {
+  var selects = Array.prototype.slice.call(document.querySelectorAll('select[data-filter]'));
+  var cards = Array.prototype.slice.call(document.querySelectorAll('#gallery .card'));
+  var count = document.getElementById('shown-count');
+  var none = document.getElementById('no-match');
+  function apply() {
+    var shown = 0;
+    cards.forEach(function (c) {
+      var ok = selects.every(function (s) {
+        return s.value === 'all' || c.getAttribute('data-' + s.getAttribute('data-filter')) === s.value;
+      });
+      c.hidden = !ok;
+      if (ok) { shown += 1; }
+    });
+    count.textContent = String(shown);
+    none.hidden = shown > 0;
+  }
+  var params = new URLSearchParams(window.location.search);
+  selects.forEach(function (s) {
+    var v = params.get(s.getAttribute('data-filter'));
+    if (v !== null && Array.prototype.some.call(s.options, function (o) { return o.value === v; })) { s.value = v; }
+    s.addEventListener('change', apply);
+  });
+  document.getElementById('reset-filters').addEventListener('click', function () {
+    selects.forEach(function (s) { s.value = 'all'; });
+    apply();
+  });
+  apply();
+})();
+"""
+
+
+def _text(s: str) -> str:
+    s = str(s)
+    return escape(s if len(s) <= MAX_TEXT_CHARS else s[:MAX_TEXT_CHARS] + " …")
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    if isinstance(v, list | tuple) and len(v) > 6:
+        return f"[{len(v)} values]"
+    return escape(json.dumps(v) if isinstance(v, list | tuple | dict) else str(v))
+
+
+def _img(src: str, alt: str) -> str:
+    return f'<a href="{escape(src)}" target="_blank"><img src="{escape(src)}" alt="{escape(alt)}"></a>'
+
+
+def _card(c: Card, pred_in_image: bool = False) -> str:
+    tags = f'<span class="tag t-type">{escape(c.type)}</span>'
+    if c.result:
+        tags += f'<span class="tag t-{escape(c.result)}">{escape(c.result)}</span>'
+    metrics = "".join(f"<b>{escape(k)}</b>={_fmt(v)} " for k, v in c.metrics.items())
+    pred = "" if c.prediction is None else f"<div>model:</div><pre>{_text(c.prediction)}</pre>"
+    if c.pred_image_rel is not None:
+        images = (f'<div class="pair"><figure>{_img(c.image_rel, "ground truth")}<figcaption>truth</figcaption></figure>'
+                  f'<figure>{_img(c.pred_image_rel, "truth and prediction")}<figcaption>model</figcaption></figure></div>')
+    else:
+        images = _img(c.image_rel, "truth and prediction" if pred_in_image else "ground truth overlay")
+    return (f'<article class="card" data-type="{escape(c.type)}" data-scene="{escape(c.scene)}" '
+            f'data-answer="{escape(c.answer_class)}" data-result="{escape(c.result or "none")}" data-id="{escape(c.id)}">'
+            f'{images}<div>{tags}</div><div class="id">{escape(c.id)}</div><div class="q">{_text(c.question)}</div>'
+            f"<div>truth:</div><pre>{_text(c.answer)}</pre>{pred}"
+            + (f"<div>{metrics}</div>" if metrics else "") + "</article>")
+
+
+def _select(name: str, label: str, values: Sequence[str]) -> str:
+    opts = '<option value="all">all</option>' + "".join(
+        f'<option value="{escape(v)}">{escape(v)}</option>' for v in values)
+    return f'<label>{escape(label)}<select id="filter-{name}" data-filter="{name}">{opts}</select></label>'
+
+
+def _summary_table(summary: Mapping[str, object]) -> str:
+    per_type = summary.get("per_type", {})
+    rows = "".join(f"<tr><td>{escape(t)}</td><td>{n}</td></tr>" for t, n in per_type.items())
+    head = "".join(f"<tr><td>{escape(k)}</td><td>{summary[k]}</td></tr>" for k in ("records", "frames", "scenes")
+                   if k in summary)
+    return f"<table><tr><th>what</th><th>count</th></tr>{head}{rows}</table>"
+
+
+def _scores_table(scores: Mapping[str, object]) -> str:
+    """`bopask score` output: one row per type (n, invalid, missing, its metrics), then the overall counts."""
+    per_type = {k: v for k, v in scores.get("types", {}).items() if isinstance(v, Mapping)}
+    counts = ("n", "invalid", "missing")
+    keys = list(dict.fromkeys(k for v in per_type.values() for k in v if k not in counts))
+    head = "<tr><th>type</th>" + "".join(f"<th>{escape(k)}</th>" for k in (*counts, *keys)) + "</tr>"
+    rows = "".join(f'<tr data-type="{escape(t)}"><td>{escape(t)}</td>' + "".join(
+        f"<td>{'' if k not in v else '–' if v[k] is None else _fmt(v[k])}</td>" for k in (*counts, *keys)) + "</tr>"
+        for t, v in per_type.items())
+    overall = scores.get("overall", {})
+    extra = ", ".join(f"{escape(k)} {_fmt(v)}" for k, v in overall.items()) if isinstance(overall, Mapping) else ""
+    version = escape(str(scores.get("metric_version", "?")))
+    return (f'<table id="scores-table">{head}{rows}</table><p>overall: {extra}; metric_version {version}; '
+            f"coords {escape(str(scores.get('coords', '')))}. Metrics: % for iou, sr, recall, precision, accuracy; "
+            "nce in units of the finger-base distance; dist_px in pixels.</p>")
+
+
+def _manifest_line(manifest: Mapping[str, object]) -> str:
+    """What wrote the dataset, from its manifest (keys that are absent are left out)."""
+    src = manifest.get("source")
+    bits = [f"{manifest['tool']} {manifest.get('version', '')}".strip() if "tool" in manifest else "",
+            f"from {src.get('dataset', '?')}/{src.get('split', '?')}" if isinstance(src, Mapping) else "",
+            f"config {manifest['config_hash']}" if "config_hash" in manifest else ""]
+    skipped = manifest.get("skipped")
+    if isinstance(skipped, Mapping):
+        bits.append(f"skipped: {len(skipped.get('frames', []))} frames, "
+                    f"{sum(q.get('count', 0) for q in skipped.get('questions', []))} questions")
+    text = "; ".join(escape(str(b)) for b in bits if b)
+    return f" — {text}" if text else ""
+
+
+def render_page(page: ReportPage) -> str:
+    """The whole HTML document."""
+    cards = page.gallery
+    types = sorted({c.type for c in cards}, key=lambda t: [c.type for c in cards].index(t))
+    filters = [_select("type", "type", types), _select("scene", "scene", sorted({c.scene for c in cards})),
+               _select("answer", "answer", sorted({c.answer_class for c in cards}))]
+    if page.scores is not None:
+        filters.append(_select("result", "result", sorted({c.result or "none" for c in cards})))
+    legend = ('<span class="legend">truth<span style="background:#00ff00"></span>'
+              + ('prediction<span style="background:#ff00ff"></span>' if page.scores is not None else "") + "</span>")
+    plots = "".join(f'<figure><img src="{uri}" alt="{escape(t)}"><figcaption>{escape(t)}</figcaption></figure>'
+                    for t, uri in page.plots.items())
+    parts = [
+        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\">",
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<title>{escape(page.title)}</title><style>{CSS}</style></head><body>",
+        f"<header><h1>{escape(page.title)}</h1><p>{page.summary.get('records', 0)} records, "
+        f"{page.summary.get('frames', 0)} frames, {page.summary.get('scenes', 0)} scenes"
+        f"{_manifest_line(page.manifest)}</p></header><main>",
+        '<section id="stats"><h2>Dataset statistics</h2>', _summary_table(page.summary),
+        f'<div class="plots">{plots}</div>',
+        "<details><summary>manifest.json</summary><pre>"
+        + escape(json.dumps(page.manifest, indent=1)) + "</pre></details></section>",
+    ]
+    if page.scores is not None:
+        parts += ['<section id="scores"><h2>Scores per type</h2>', _scores_table(page.scores), "</section>"]
+        parts.append('<section id="worst"><h2>Worst cases</h2>')
+        for t, wc in (page.worst or {}).items():
+            parts.append(f'<h3>{escape(t)}</h3><div class="grid worst" data-type="{escape(t)}">'
+                         + "".join(_card(c, pred_in_image=True) for c in wc) + "</div>")
+        parts.append("</section>")
+    parts += [
+        '<section id="gallery-section"><h2>Samples</h2>',
+        f'<div class="filters">{"".join(filters)}<button id="reset-filters" type="button">reset</button>'
+        f'<span>shown: <b id="shown-count">{len(cards)}</b> of {len(cards)}</span>{legend}</div>',
+        '<p id="no-match" hidden>no sample matches these filters</p>',
+        '<div class="grid" id="gallery">' + "".join(_card(c, page.scores is not None) for c in cards) + "</div></section>",
+        f"</main><script>{JS}</script></body></html>\n",
+    ]
+    return "".join(parts)

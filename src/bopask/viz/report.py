@@ -1,0 +1,263 @@
+"""`write_report`: OUT/report/index.html (offline, self-contained) plus overlay thumbnails under it.
+
+Reads only OUT (records, manifest, images) and, optionally, a predictions JSONL scored with
+`bopask.score`. The gallery is a capped, seeded sample per type, so the same inputs write the
+same files.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from bopask.errors import InputError
+from bopask.io.images import read_json, read_rgb, write_png
+from bopask.score.records import iter_records
+from bopask.viz.html import Card, ReportPage, render_page
+from bopask.viz.overlay import draw_record
+from bopask.viz.plots import dataset_plots
+from bopask.viz.stats import (
+    QA_TYPES,
+    YES_NO_TYPES,
+    answer_class,
+    dataset_stats,
+    frame_key,
+    referenced_gt_idx,
+    scene_key,
+)
+
+REPORT_DIR = "report"
+THUMB_DIR = "img"
+PER_SAMPLE_FILE = "per_sample.jsonl"
+FOCUS_MARGIN = 0.4  # worst-case crops: this much room around the points, relative to their extent
+FOCUS_MIN_FRAC = 0.3  # and at least this fraction of the image width
+# Worst first: per type, (metric, sign) keys sorted ascending on sign × value (a missing value sorts first).
+WORST_ORDER = {"pose": (("iou", 1),), "grasp": (("nce", -1), ("nce_sym", -1)),
+               "trajectory": (("sr", 1), ("dist_px", -1)), "rearrangement": (("recall", 1), ("precision", 1)),
+               "spatial": (("accuracy", 1),), "depth": (("accuracy", 1),)}
+# A sample passes: pose IoU ≥ 50 % (the usual detection threshold); the others by SPEC's success
+# definitions: grasp nce < 2, trajectory start and end within tolerance, every blocker hit, right yes/no.
+PASS_RULES = {"pose": ("iou", 50.0), "grasp": ("sr", 100.0), "trajectory": ("sr", 100.0),
+              "rearrangement": ("recall", 100.0), "spatial": ("accuracy", 100.0), "depth": ("accuracy", 100.0)}
+
+
+@dataclass(frozen=True)
+class ReportConfig:
+    """out: a dataset folder written by `generate` (holds qa/*.jsonl). predictions: JSONL of
+    {"id", "prediction"} to score and show. per_type: gallery samples per type; worst: worst cases per
+    type; thumb_px: longest side of a thumbnail [px]; seed: the gallery's sample; coords: the
+    predictions' coordinate dialect (None: as each question asked)."""
+
+    out: Path
+    predictions: Path | None = None
+    per_type: int = 12
+    worst: int = 6
+    thumb_px: int = 640
+    seed: int = 0
+    coords: str | None = None
+
+
+def select_gallery(records: Sequence[Mapping], per_type: int, seed: int) -> list[Mapping]:
+    """Up to `per_type` records of each type, drawn with `seed` from the records sorted by id; type order
+    as in QA_TYPES, then by id."""
+    rng = np.random.default_rng(seed)
+    out: list[Mapping] = []
+    kinds = [t for t in QA_TYPES if any(r["type"] == t for r in records)]
+    kinds += sorted({r["type"] for r in records} - set(kinds))
+    for kind in kinds:
+        pool = sorted((r for r in records if r["type"] == kind), key=lambda r: r["id"])
+        pick = np.sort(rng.choice(len(pool), size=min(per_type, len(pool)), replace=False))
+        out += [pool[i] for i in pick]
+    return out
+
+
+def frame_anchors(records: Sequence[Mapping]) -> dict[str, dict[int, tuple[float, float]]]:
+    """{frame key: {gt_idx: (u, v) [px]}}: where each object of a frame is, from the records that place it.
+
+    A pose record's box centre (mean of its 8 corners) wins over a grasp center, which wins over a
+    blocker's point; spatial, depth and rearrangement overlays use these to mark the objects they name.
+    """
+    rank: dict[tuple[str, int], int] = {}
+    out: dict[str, dict[int, tuple[float, float]]] = {}
+    for r in records:
+        t, key = r["target"], frame_key(r)
+        found: list[tuple[int, int, Sequence[float]]] = []
+        if r["type"] == "pose":
+            found.append((0, t["gt_idx"], np.mean(np.asarray(t["corners_2d"], float), axis=0)))
+        elif r["type"] == "grasp":
+            found.append((1, t["gt_idx"], t["points_2d"]["center"]))
+        elif r["type"] == "rearrangement":
+            found += [(2, b["gt_idx"], b["point_2d"]) for b in t["blockers"]]
+        for prio, gt_idx, uv in found:
+            if rank.get((key, gt_idx), 99) > prio:
+                rank[(key, gt_idx)] = prio
+                out.setdefault(key, {})[gt_idx] = (float(uv[0]), float(uv[1]))
+    return out
+
+
+@dataclass(frozen=True)
+class ScoredPredictions:
+    """`bopask score`'s output for the predictions, its per-sample rows by id, and the raw texts by id."""
+
+    metrics: Mapping
+    rows: Mapping[str, Mapping]
+    texts: Mapping[str, object]
+
+    def result(self, record_id: str) -> str:
+        """pass / fail / invalid of one record's prediction (PASS_RULES), or missing."""
+        row = self.rows.get(record_id)
+        if row is None:
+            return "missing"
+        if not row["valid"]:
+            return "invalid"
+        metric, at_least = PASS_RULES[row["type"]]
+        return "pass" if row.get(metric) is not None and row[metric] >= at_least else "fail"
+
+    def worst(self, n: int) -> dict[str, list[str]]:
+        """Up to n record ids per type, worst first (invalid answers lead, as they score worst)."""
+        out: dict[str, list[str]] = {}
+        for kind, keys in WORST_ORDER.items():
+            rows = [r for r in self.rows.values() if r["type"] == kind]
+            rows.sort(key=lambda r: (r["valid"], *(-np.inf if r.get(m) is None else sign * r[m] for m, sign in keys),
+                                     r["id"]))
+            if rows:
+                out[kind] = [r["id"] for r in rows[:n]]
+        return out
+
+
+def score_for_report(out: Path, predictions: Path, report_dir: Path, coords: str | None = None) -> ScoredPredictions:
+    """Score predictions with `bopask score` (writing its per-sample file into the report folder)."""
+    from bopask.commands.score import ScoreConfig, score
+    from bopask.score.records import read_predictions
+
+    per_sample = report_dir / PER_SAMPLE_FILE
+    metrics = score(ScoreConfig(predictions=Path(predictions), qa=Path(out), coords=coords, per_sample=per_sample))
+    rows = [json.loads(line) for line in per_sample.read_text(encoding="utf-8").splitlines() if line.strip()]
+    return ScoredPredictions(metrics, {r["id"]: r for r in rows}, read_predictions(Path(predictions))[0])
+
+
+def _prediction_overlay(row: Mapping | None) -> tuple[np.ndarray | None, bool | None]:
+    """What to draw of a per-sample row: points (N, 2) [px] or a yes/no label."""
+    if row is None or row["parsed"] is None:
+        return None, None
+    if isinstance(row["parsed"], bool):
+        return None, row["parsed"]
+    return np.asarray(row["parsed"], float).reshape(-1, 2), None
+
+
+def _thumbnail(rgb: np.ndarray, longest_px: int) -> np.ndarray:
+    im = Image.fromarray(rgb)
+    if max(im.size) > longest_px:
+        im.thumbnail((longest_px, longest_px), Image.Resampling.LANCZOS)
+    return np.asarray(im)
+
+
+def focus_box(record: Mapping, prediction_points: np.ndarray | None, anchors_px: Mapping[int, Sequence[float]],
+              width: int, height: int) -> tuple[int, int, int, int] | None:
+    """A crop (x0, y0, x1, y1) [px] of the image's aspect around what a record and its prediction show.
+
+    The points of the truth and the prediction, and the anchors of the objects the record names, grown
+    by FOCUS_MARGIN and to at least FOCUS_MIN_FRAC of the image width; None when that is the whole image,
+    and for yes/no records (their answer is written in the image's corner).
+    """
+    from bopask.score.formats import POINT_TYPES, target_points
+
+    if record["type"] in YES_NO_TYPES:
+        return None
+    pts = [np.asarray([anchors_px[g] for g in referenced_gt_idx(record) if g in anchors_px], float).reshape(-1, 2)]
+    if record["type"] in POINT_TYPES:
+        pts.append(target_points(record["type"], record["target"]))
+    if prediction_points is not None:
+        pts.append(np.asarray(prediction_points, float).reshape(-1, 2))
+    p = np.concatenate(pts)
+    p = p[np.all(np.isfinite(p), axis=1)]
+    if not len(p):
+        return None
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    half_w = max((hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2 * width / height) * (1 + FOCUS_MARGIN)
+    half_w = max(half_w, FOCUS_MIN_FRAC * width / 2)
+    if half_w >= width / 2:
+        return None
+    half_h = half_w * height / width
+    cx = float(np.clip((lo[0] + hi[0]) / 2, half_w, width - half_w))
+    cy = float(np.clip((lo[1] + hi[1]) / 2, half_h, height - half_h))
+    return (round(cx - half_w), round(cy - half_h), round(cx + half_w), round(cy + half_h))
+
+
+def _overlay_file(cfg: ReportConfig, record: Mapping, anchors: Mapping, dest: Path, suffix: str,
+                  prediction_points: np.ndarray | None = None, prediction_label: bool | None = None,
+                  crop: tuple[int, int, int, int] | None = None) -> str:
+    """Draw one record's overlay, crop it, write it under dest, and return its path relative to the report folder."""
+    rgb = read_rgb(Path(cfg.out) / record["image"])
+    try:
+        img = draw_record(rgb, record, prediction_points=prediction_points, prediction_label=prediction_label,
+                          anchors_px=anchors.get(frame_key(record)))
+    except (ValueError, KeyError, TypeError) as e:  # a record that does not match the schema or its image
+        raise InputError(f"record {record['id']}: cannot draw it ({e.__class__.__name__}: {e})", Path(cfg.out) / "qa") from None
+    if crop is not None:
+        x0, y0, x1, y1 = crop
+        im = Image.fromarray(img[y0:y1, x0:x1])
+        scale = min(cfg.thumb_px / max(im.size), 4.0)  # zoom small crops up to 4x, nearest keeps the lines crisp
+        img = np.asarray(im.resize((round(im.size[0] * scale), round(im.size[1] * scale)), Image.Resampling.NEAREST))
+    name = record["id"].replace("/", "_") + suffix + ".png"
+    write_png(dest / name, _thumbnail(img, cfg.thumb_px))
+    return f"{THUMB_DIR}/{name}"
+
+
+def _card(record: Mapping, image_rel: str, **extra) -> Card:
+    return Card(id=record["id"], type=record["type"], scene=scene_key(record), answer_class=answer_class(record),
+                image_rel=image_rel, question=record["question"], answer=record["answer"], **extra)
+
+
+def _scored_card(cfg: ReportConfig, record: Mapping, scored: ScoredPredictions, anchors: Mapping, dest: Path,
+                 beside_truth: bool) -> Card:
+    """A card with the prediction drawn over the truth (and, when beside_truth, the truth alone next to it)."""
+    row = scored.rows.get(record["id"])
+    pts, label = _prediction_overlay(row)
+    metrics = {k: v for k, v in (row or {}).items() if k not in ("id", "type", "valid", "parsed", "parsed_published")}
+    text = scored.texts.get(record["id"])
+    common = dict(prediction=None if text is None else str(text), metrics=metrics, result=scored.result(record["id"]))
+    if not beside_truth:
+        return _card(record, _overlay_file(cfg, record, anchors, dest, "_pred", pts, label), **common)
+    # worst cases: truth and prediction side by side, both zoomed onto the same region
+    W, H = record["image_size"]
+    crop = focus_box(record, pts, anchors.get(frame_key(record), {}), int(W), int(H))
+    return _card(record, _overlay_file(cfg, record, anchors, dest, "_worst_truth", crop=crop),
+                 pred_image_rel=_overlay_file(cfg, record, anchors, dest, "_worst_pred", pts, label, crop), **common)
+
+
+def write_report(cfg: ReportConfig) -> Path:
+    """Write OUT/report/index.html and its thumbnails; returns the path of index.html."""
+    out = Path(cfg.out)
+    records = list(iter_records(out))
+    manifest = read_json(out / "manifest.json") if (out / "manifest.json").is_file() else {}
+    stats = dataset_stats(records)
+    anchors = frame_anchors(records)
+    report_dir = out / REPORT_DIR
+    img_dir = report_dir / THUMB_DIR
+    if img_dir.is_dir():  # our own folder: stale thumbnails of an earlier run would linger
+        shutil.rmtree(img_dir)
+    img_dir.mkdir(parents=True)
+    scored = None if cfg.predictions is None else score_for_report(out, cfg.predictions, report_dir, cfg.coords)
+    gallery = []
+    for r in select_gallery(records, cfg.per_type, cfg.seed):
+        if scored is None:
+            gallery.append(_card(r, _overlay_file(cfg, r, anchors, img_dir, "")))
+        else:
+            gallery.append(_scored_card(cfg, r, scored, anchors, img_dir, beside_truth=False))
+    worst = None
+    if scored is not None:
+        by_id = {r["id"]: r for r in records}
+        worst = {t: [_scored_card(cfg, by_id[i], scored, anchors, img_dir, beside_truth=True) for i in ids]
+                 for t, ids in scored.worst(cfg.worst).items()}
+    page = ReportPage(title=f"bopask report — {out.resolve().name}", summary=stats.summary(), manifest=manifest, plots=dataset_plots(stats),
+                      gallery=gallery, scores=None if scored is None else scored.metrics, worst=worst)
+    index = report_dir / "index.html"
+    index.write_text(render_page(page), encoding="utf-8")
+    return index

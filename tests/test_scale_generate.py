@@ -1,0 +1,87 @@
+"""Scale: engines and worker counts give identical datasets; a run killed with SIGKILL and rerun ends with
+exactly the output of an uninterrupted run."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from tests.conftest import REPO
+
+from bopask.qa.config import GenerateConfig
+from bopask.qa.generate import generate
+from bopask.scale.store import UNITS_DIR
+
+TYPES = ("pose", "spatial", "depth")
+
+
+@pytest.fixture(scope="module")
+def many_layouts(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Six small synthetic scenes (six layouts), enough units to spread over workers."""
+    from bopask.synth import SynthConfig, synth
+
+    return synth(SynthConfig(out=tmp_path_factory.mktemp("scale") / "synth", scenes=6, frames=2, objects=4,
+                             seed=5, width=320, height=240))
+
+
+def tree_digest(out: Path) -> dict[str, str]:
+    """sha256 of every file of a dataset except the unit store; the manifest without its `run` part."""
+    digest = {}
+    for p in sorted(out.rglob("*")):
+        if p.is_dir() or UNITS_DIR in p.parts:
+            continue
+        data = p.read_bytes()
+        if p.name == "manifest.json":
+            m = json.loads(data)
+            m.pop("run")
+            m["config"].pop("out")
+            for k in ("engine", "workers", "address", "overwrite"):
+                m["config"].pop(k)
+            data = json.dumps(m, sort_keys=True).encode()
+        digest[str(p.relative_to(out))] = hashlib.sha256(data).hexdigest()
+    return digest
+
+
+def _cfg(root: Path, out: Path, **kw) -> GenerateConfig:
+    return GenerateConfig(root=root, split="test", out=out, seed=3, types=TYPES, progress=False, **kw)
+
+
+def test_engines_and_workers_agree(many_layouts: Path, tmp_path: Path, monkeypatch) -> None:
+    one = generate(_cfg(many_layouts, tmp_path / "w1"))
+    assert one["run"]["units"] == 6 and one["records"] > 0
+    base = tree_digest(tmp_path / "w1")
+    generate(_cfg(many_layouts, tmp_path / "w2", workers=2))
+    assert tree_digest(tmp_path / "w2") == base
+    monkeypatch.setenv("PYTHONPATH", str(REPO / "src"))
+    generate(_cfg(many_layouts, tmp_path / "ray", engine="ray", workers=2))
+    assert tree_digest(tmp_path / "ray") == base
+
+
+def test_kill_then_rerun_gives_uninterrupted_output(many_layouts: Path, tmp_path: Path) -> None:
+    generate(_cfg(many_layouts, tmp_path / "ref"))
+    ref = tree_digest(tmp_path / "ref")
+    out = tmp_path / "killed"
+    cmd = [str(REPO / ".venv/bin/bopask"), "generate", str(many_layouts), "--split", "test", "--out", str(out),
+           "--seed", "3", "--types", ",".join(TYPES), "--no-progress"]
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 120
+    # Kill as soon as some, but not all, units are stored.
+    while time.time() < deadline and p.poll() is None:
+        done = list((out / UNITS_DIR).glob("*__layout_*.json")) if (out / UNITS_DIR).is_dir() else []
+        if len(done) >= 2:
+            break
+        time.sleep(0.05)
+    assert p.poll() is None, "the run finished before it could be killed"
+    os.killpg(p.pid, signal.SIGKILL)
+    p.wait()
+    assert not (out / "manifest.json").exists()
+    m = generate(_cfg(many_layouts, out))
+    assert m["run"]["units_resumed"] >= 2 and m["run"]["units_computed"] >= 1
+    assert tree_digest(out) == ref
+    assert not [q for q in out.rglob("*") if ".tmp" in q.name]
