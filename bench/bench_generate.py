@@ -1,40 +1,66 @@
-"""`generate` throughput on a synthetic dataset: frames/s and records/s, beside the time only to read
-and decode the same images (the floor any generator pays)."""
+"""`generate` at scale on a fixed synthetic benchmark (`bopask synth`, seed 11): frames/s and records/s;
+the ratio to the time only to read and decode the same frames' images (the floor); per-layout work vs
+recomputing per frame; 1 worker vs 2; local vs Ray. Goals: within 5x of the floor, >= 1.6x on 2 workers."""
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from pathlib import Path
 
+SCENES, FRAMES, OBJECTS = 4, 6, 4
 
-def main() -> None:
+
+def _floor(root: Path) -> tuple[int, float]:
+    """Frames and seconds to read and decode every rgb, depth and visible-mask image once."""
     from bopask.io.bop import BopDataset
+
+    ds = BopDataset(root)
+    t = time.perf_counter()
+    n = 0
+    for sid in ds.scene_ids("test"):
+        for fr in ds.scene("test", sid).frames():
+            fr.rgb()
+            fr.depth_m()
+            for inst in fr.instances:
+                fr.mask(inst.gt_idx, visible=True)
+            n += 1
+    return n, time.perf_counter() - t
+
+
+def _run(root: Path, out: Path, **kw) -> tuple[dict, float]:
     from bopask.qa.config import GenerateConfig
     from bopask.qa.generate import generate
+
+    t = time.perf_counter()
+    m = generate(GenerateConfig(root=root, out=out, seed=11, progress=False, **kw))
+    return m, time.perf_counter() - t
+
+
+def main() -> None:
     from bopask.synth import SynthConfig, synth
 
+    os.environ.setdefault("PYTHONPATH", str(Path(__file__).resolve().parent.parent / "src"))
     with tempfile.TemporaryDirectory() as tmp:
-        root = synth(SynthConfig(out=Path(tmp) / "synth", scenes=2, frames=3, objects=6, seed=1))
-        ds = BopDataset(root)
-        t = time.perf_counter()
-        n_frames = 0
-        for sid in ds.scene_ids("test"):
-            for fr in ds.scene("test", sid).frames():
-                fr.rgb()
-                fr.depth_m()
-                n_frames += 1
-        t_read = time.perf_counter() - t
-        print(f"read+decode rgb+depth: {n_frames} frames in {t_read:.3f} s ({n_frames / t_read:.1f} frames/s)")
-        for label, types in (("pose+spatial+depth", ("pose", "spatial", "depth")), ("all six types", None)):
-            cfg = GenerateConfig(root=root, out=Path(tmp) / label.replace("+", "_").replace(" ", "_"), progress=False,
-                                 **({"types": types} if types else {}))
-            t = time.perf_counter()
-            m = generate(cfg)
-            dt = time.perf_counter() - t
-            print(f"generate {label}: {n_frames} frames, {m['records']} records in {dt:.2f} s = "
-                  f"{n_frames / dt:.2f} frames/s, {m['records'] / dt:.1f} records/s; "
-                  f"{dt / t_read:.0f}x the read+decode time")
+        root = synth(SynthConfig(out=Path(tmp) / "synth", scenes=SCENES, frames=FRAMES, objects=OBJECTS, seed=11))
+        n, t_floor = _floor(root)
+        print(f"benchmark: {SCENES} scenes x {FRAMES} frames x {OBJECTS} objects, 640x480 ({n} frames)")
+        print(f"floor (read+decode rgb, depth, masks): {t_floor:.3f} s = {n / t_floor:.1f} frames/s")
+        m1, t1 = _run(root, Path(tmp) / "w1")
+        print(f"generate, 1 worker: {t1:.2f} s = {n / t1:.2f} frames/s, {m1['records'] / t1:.1f} records/s "
+              f"({m1['records']} records: {m1['counts']})")
+        print(f"  ratio to the floor: {t1 / t_floor:.1f}x (goal <= 5x)")
+        m2, t2 = _run(root, Path(tmp) / "w2", workers=2)
+        print(f"generate, 2 workers: {t2:.2f} s; speed-up {t1 / t2:.2f}x (goal >= 1.6x)")
+        mr, tr = _run(root, Path(tmp) / "ray", engine="ray", workers=2)
+        print(f"generate, Ray (local, 2 CPUs): {tr:.2f} s; local 2 workers / Ray = {t2 / tr:.2f}x")
+        pf, tpf = _run(root, Path(tmp) / "perframe", layout_tol_m=-1.0)
+        print(f"per-frame recomputation (every frame its own layout): {tpf:.2f} s; "
+              f"per-layout speed-up {tpf / t1:.2f}x ({pf['run']['layouts']} vs {m1['run']['layouts']} layouts)")
+        same = all((Path(tmp) / d / "qa" / f"{t}.jsonl").read_bytes() == (Path(tmp) / "w1" / "qa" / f"{t}.jsonl").read_bytes()
+                   for d in ("w2", "ray") for t in m1["counts"])
+        print(f"outputs identical across engines and worker counts: {same}")
 
 
 if __name__ == "__main__":
