@@ -1,0 +1,80 @@
+"""Grasp sampling speed: median time per object on a 2k-point cloud and per BOP model (LM-O), and the
+vectorised pair scoring side by side with the plain-Python reference of the same scores, as a ratio."""
+
+from __future__ import annotations
+
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bopask.grasp.antipodal import pair_scores
+from bopask.grasp.gripper import FRANKA_HAND
+from bopask.grasp.reference import pair_scores_reference
+from bopask.grasp.sampler import SamplerParams, sample_grasps
+
+LMO = Path(__file__).resolve().parents[2] / "shared" / "data" / "lmo"
+
+
+def _can_cloud(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """n points (n, 3) [m] and normals on a 66 × 100 mm can (side and top)."""
+    r, h = 0.033, 0.1
+    th = rng.uniform(0, 2 * np.pi, n)
+    z = rng.uniform(0, h, n)
+    p = np.stack([r * np.cos(th), r * np.sin(th), z], 1)
+    nrm = np.stack([np.cos(th), np.sin(th), np.zeros(n)], 1)
+    top = rng.random(n) < 0.2
+    rr = r * np.sqrt(rng.random(top.sum()))
+    p[top] = np.stack([rr * np.cos(th[top]), rr * np.sin(th[top]), np.full(top.sum(), h)], 1)
+    nrm[top] = [0, 0, 1]
+    return p, nrm
+
+
+def _timed(fn, repeat: int) -> float:
+    ts = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return statistics.median(ts)
+
+
+def main() -> None:
+    rng = np.random.default_rng(0)
+    params = SamplerParams()
+    # Scoring: one axis' full pairing, numpy vs plain Python, on the same 128 × 128 pairs.
+    p, n = _can_cloud(2000, rng)
+    g = np.array([1.0, 0, 0])
+    neg, pos = np.flatnonzero(n @ g <= -0.95)[:128], np.flatnonzero(n @ g >= 0.95)[:128]
+    args = (p[neg], n[neg], p[pos], n[pos])
+    t_np = _timed(lambda: pair_scores(*args, g, 0.0, 0.07), 20)
+    lists = [a.tolist() for a in args]
+    t_py = _timed(lambda: pair_scores_reference(*lists, g.tolist(), 0.0, 0.07), 3)
+    print(f"pair scoring {len(neg)}x{len(pos)} pairs: numpy {1e3 * t_np:.2f} ms, plain Python {1e3 * t_py:.1f} ms,"
+          f" ratio {t_py / t_np:.0f}x")
+    # Per-axis scoring of the whole sampler, vectorised vs. plain Python, extrapolated from one axis.
+    print(f"all {params.n_axes} axes' scoring: numpy {params.n_axes * t_np:.3f} s, plain Python "
+          f"{params.n_axes * t_py:.2f} s (ratio {t_py / t_np:.0f}x)")
+    t_cloud = _timed(lambda: sample_grasps(p, n, FRANKA_HAND, params, np.random.default_rng(1)), 3)
+    print(f"full sampler on a 2k-point cloud (pairs, frames, closing, force closure): median {t_cloud:.2f} s/object")
+    if (LMO / "models" / "models_info.json").is_file():
+        from bopask.grasp.api import GraspConfig, model_surface_samples
+        from bopask.io.bop import BopDataset
+        from bopask.scene import SceneObject
+
+        ds = BopDataset(LMO)
+        cfg = GraspConfig()
+        ts = []
+        for oid in ds.models.obj_ids:
+            obj = SceneObject(oid, 0, np.eye(4), ds.models.get(oid))
+            t = time.perf_counter()
+            pts, nrm = model_surface_samples(obj, cfg.n_points, cfg.seed)
+            sample_grasps(pts, nrm, FRANKA_HAND, cfg.sampler_params(), np.random.default_rng(oid))
+            ts.append(time.perf_counter() - t)
+        print(f"per LM-O model ({len(ts)} models, surface sampling + sampler, cached afterwards): median "
+              f"{statistics.median(ts):.2f} s, max {max(ts):.2f} s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,84 @@
+"""`bopask grasps CAPTURE`: collision-free antipodal grasps per object of a capture, in the camera frame."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import typer
+
+from bopask.app import app, emit_json
+from bopask.errors import InputError
+
+
+@dataclass(frozen=True)
+class GraspsConfig:
+    """What `bopask grasps` computes: the capture folder, one object (instance id) or all, grasps per object."""
+
+    capture: Path
+    object: int | None = None
+    top: int = 5
+    seed: int = 0
+    json: bool = False
+
+
+def grasps(cfg: GraspsConfig) -> dict:
+    """SPEC's `grasps` object: the gripper, and per object its best grasps (best first) in the camera
+    frame with their contacts and the 5 projected keypoints [px]."""
+    from bopask.geometry import transform_points
+    from bopask.grasp.api import GraspConfig, object_grasps
+    from bopask.grasp.gripper import FRANKA_HAND, keypoints_2d
+    from bopask.io.capture import load_capture
+    from bopask.world.capture import capture_layout
+
+    if cfg.top < 1:
+        raise InputError(f"--top must be at least 1, got {cfg.top}")
+    cap = load_capture(cfg.capture)
+    if cap.instance_mask is None:
+        raise InputError("grasps need an instance mask (mask.png, 0 = no object)", cfg.capture / "mask.png")
+    layout = capture_layout(cap, seed=cfg.seed)
+    ids = [o.obj_id for o in layout.objects]
+    if cfg.object is not None and cfg.object not in ids:
+        raise InputError(f"no object {cfg.object} with depth in mask.png (have {ids})", cfg.capture / "mask.png")
+    view = layout.views[0]
+    T_cam_from_world = view.T_cam_from_world
+    gcfg = GraspConfig(top_k=cfg.top, seed=cfg.seed)
+    out = []
+    for i, obj in enumerate(layout.objects):
+        if cfg.object is not None and obj.obj_id != cfg.object:
+            continue
+        rows = []
+        for g in object_grasps(layout, i, FRANKA_HAND, gcfg):
+            T_cam_from_grasp = T_cam_from_world @ g.T_world_from_grasp
+            rows.append({"T_cam_from_grasp": T_cam_from_grasp.tolist(), "width_m": g.width_m, "score": g.score,
+                         "contacts_cam": transform_points(T_cam_from_world, g.contacts_world).tolist(),
+                         "points_2d": keypoints_2d(T_cam_from_grasp, g.width_m, view.K, FRANKA_HAND)})
+        out.append({"id": obj.obj_id, "grasps": rows})
+    return {"gripper": FRANKA_HAND.spec_json(), "objects": out,
+            "T_world_from_cam": np.asarray(view.T_world_from_cam).tolist()}
+
+
+@app.command("grasps")
+def grasps_command(capture: Path = typer.Argument(..., help="capture folder (camera.json, rgb, depth, mask.png)"),
+                   object: int | None = typer.Option(None, "--object", help="instance id in mask.png (default: all)"),
+                   top: int = typer.Option(5, "--top", help="grasps per object"),
+                   seed: int = typer.Option(0, "--seed", help="sampling seed"),
+                   json: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
+    """Antipodal, force-closure, collision-free grasps for the objects of a capture (camera frame)."""
+    res = grasps(GraspsConfig(capture, object, top, seed, json))
+    if json:
+        emit_json(res)
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    t = Table(title=f"grasps of {capture}")
+    for c in ("object", "grasps", "best score", "best width [mm]", "best centre (u, v)"):
+        t.add_column(c)
+    for o in res["objects"]:
+        g = o["grasps"][0] if o["grasps"] else None
+        t.add_row(str(o["id"]), str(len(o["grasps"])), f"{g['score']:.3f}" if g else "-",
+                  f"{1e3 * g['width_m']:.1f}" if g else "-",
+                  "({:.0f}, {:.0f})".format(*g["points_2d"]["center"]) if g else "-")
+    Console().print(t)

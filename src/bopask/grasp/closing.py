@@ -1,0 +1,131 @@
+"""Where the fingers really touch: close the pads along x over the object's points, per grasp frame.
+
+The two pads sweep the slab |y| ≤ finger_width/2, −finger_length ≤ z ≤ 0 of the grasp frame (tips at
+z = 0). Object points inside the slab and between the open fingers are what the pads meet first: the
+extreme ones along x are the contacts. Points where a finger itself would be (after centring the hand
+on the contacts), or inside the palm or corridor, make the grasp collide with its own object.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bopask.grasp.gripper import Gripper
+
+CHUNK = 256
+PATCH_M = 0.002  # the contact patch: points within this of the extreme along x ...
+PATCH_RADIUS_M = 0.005  # ... and within this of the contact point; its normal is their mean
+
+
+@dataclass(frozen=True)
+class Closure:
+    """Result of closing the fingers for G grasps (frame of the input points)."""
+
+    T_frame_from_grasp: np.ndarray  # (G, 4, 4), re-centred between the real contacts along x
+    width_m: np.ndarray  # (G,) distance between the contacts along x
+    contacts: np.ndarray  # (G, 2, 3) [m] left (−x), right (+x)
+    normals: np.ndarray  # (G, 2, 3) unit outward normals at the contacts (patch means)
+    cone_cos: np.ndarray  # (G,) worst cosine between an inward contact normal (own or patch mean) and the contact line
+    ok: np.ndarray  # (G,) bool: both pads touch and no part of the gripper is inside the object
+
+
+def to_grasp_frames(T_frame_from_grasp: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Points (N, 3) in each of G grasp frames (G, 4, 4): (G, N, 3), float32 (millimetre-exact here)."""
+    R = T_frame_from_grasp[:, :3, :3].astype(np.float32)
+    t = np.einsum("gi,gij->gj", T_frame_from_grasp[:, :3, 3], T_frame_from_grasp[:, :3, :3]).astype(np.float32)
+    return np.matmul(points.astype(np.float32)[None], R) - t[:, None, :]
+
+
+def _self_collision(lx: np.ndarray, ly: np.ndarray, lz: np.ndarray, half_open: np.ndarray, g: Gripper) -> np.ndarray:
+    """(g,) bool: some point (coordinates (g, N) in re-centred grasp frames) is inside a finger, the palm
+    or the corridor."""
+    L, P, C = g.finger_length_m, g.palm_depth_m, g.corridor_length_m
+    ax, ay = np.abs(lx), np.abs(ly)
+    finger = (ay <= g.finger_width_m / 2) & (lz >= -L) & (lz <= 0) & (ax >= half_open[:, None]) & (
+        ax <= half_open[:, None] + g.finger_thickness_m)
+    palm = (ax <= g.palm_width_m / 2) & (ay <= g.palm_thickness_m / 2) & (lz < -L) & (lz >= -L - P)
+    corridor = (ax <= g.corridor_width_m / 2) & (ay <= g.corridor_width_m / 2) & (lz < -L - P) & (lz >= -L - P - C)
+    return (finger | palm | corridor).any(1)
+
+
+def _may_reach(T_frame_from_grasp: np.ndarray, points: np.ndarray, gripper: Gripper, min_depth_m: float,
+               n_probe: int = 256) -> np.ndarray:
+    """(G,) bool: False where even a subset of the points stops the palm short of min_depth_m (safe to
+    drop: more points can only stop it sooner)."""
+    probe = points[np.linspace(0, len(points) - 1, min(n_probe, len(points))).astype(np.int64)]
+    g = gripper
+    out = np.zeros(len(T_frame_from_grasp), bool)
+    for s in range(0, len(out), 4 * CHUNK):
+        local = to_grasp_frames(T_frame_from_grasp[s:s + 4 * CHUNK], probe)
+        ax, ay = np.abs(local[..., 0]), np.abs(local[..., 1])
+        behind = ((ax <= g.palm_width_m / 2) & (ay <= g.palm_thickness_m / 2)) | (
+            (ax <= g.corridor_width_m / 2) & (ay <= g.corridor_width_m / 2))
+        out[s:s + 4 * CHUNK] = g.finger_length_m + np.where(behind, local[..., 2], np.inf).min(1) - 1e-3 >= min_depth_m
+    return out
+
+
+def close_fingers(T_frame_from_grasp: np.ndarray, opening_m: np.ndarray, points: np.ndarray,
+                  normals: np.ndarray, gripper: Gripper, min_depth_m: float, max_depth_m: float) -> Closure:
+    """Close the fingers of G grasps over one object's points (N, 3) and unit normals (N, 3) [m].
+
+    T_frame_from_grasp (G, 4, 4) has its origin at the sampled contacts' midpoint; opening_m (G,).
+    Each hand moves in along z as deep as the palm allows (the fingertips end up to max_depth_m beyond
+    that midpoint) and is rejected when it cannot reach min_depth_m.
+    """
+    G = len(T_frame_from_grasp)
+    reach = _may_reach(T_frame_from_grasp, points, gripper, min_depth_m)
+    T_out = T_frame_from_grasp.copy()
+    width = np.zeros(G)
+    con = np.zeros((G, 2, 3))
+    nor = np.zeros((G, 2, 3))
+    ok = np.zeros(G, bool)
+    cos = np.full(G, -1.0)
+    g = gripper
+    L, hw = g.finger_length_m, g.finger_width_m / 2
+    todo = np.flatnonzero(reach)
+    for s in range(0, len(todo), CHUNK):
+        sl = todo[s:s + CHUNK]
+        T = T_frame_from_grasp[sl]
+        rows = np.arange(len(T))
+        half = (opening_m[sl] / 2).astype(np.float32)
+        local = to_grasp_frames(T, points)
+        lx, ly, lz = local[..., 0], local[..., 1], local[..., 2]
+        ax, ay = np.abs(lx), np.abs(ly)
+        # Deepest approach: the palm and corridor stop at the object's nearest point in their footprint.
+        behind = ((ax <= g.palm_width_m / 2) & (ay <= g.palm_thickness_m / 2)) | (
+            (ax <= g.corridor_width_m / 2) & (ay <= g.corridor_width_m / 2))
+        z_near = np.where(behind, lz, np.inf).min(1)
+        depth = np.minimum(max_depth_m, L + z_near - 1e-3).astype(np.float32)
+        lz = lz - depth[:, None]
+        between = (ay <= hw) & (lz >= -L) & (lz <= 0) & (ax < half[:, None])
+        x_in_lo = np.where(between, lx, np.inf)
+        x_in_hi = np.where(between, lx, -np.inf)
+        i_lo, i_hi = np.argmin(x_in_lo, axis=1), np.argmax(x_in_hi, axis=1)
+        x_lo, x_hi = x_in_lo[rows, i_lo], x_in_hi[rows, i_hi]
+        touch = (depth >= min_depth_m) & np.isfinite(x_lo) & np.isfinite(x_hi) & (x_hi - x_lo >= g.min_width_m)
+        c_lo, c_hi = local[rows, i_lo], local[rows, i_hi]
+        near_lo = np.linalg.norm(local - c_lo[:, None], axis=2) <= PATCH_RADIUS_M
+        near_hi = np.linalg.norm(local - c_hi[:, None], axis=2) <= PATCH_RADIUS_M
+        patch_lo = (x_in_lo <= x_lo[:, None] + PATCH_M) & near_lo
+        patch_hi = (x_in_hi >= x_hi[:, None] - PATCH_M) & near_hi
+        n_lo = patch_lo.astype(np.float32) @ normals
+        n_hi = patch_hi.astype(np.float32) @ normals
+        n_lo /= np.maximum(np.linalg.norm(n_lo, axis=1, keepdims=True), 1e-12)
+        n_hi /= np.maximum(np.linalg.norm(n_hi, axis=1, keepdims=True), 1e-12)
+        con[sl, 0], con[sl, 1] = points[i_lo], points[i_hi]
+        nor[sl, 0], nor[sl, 1] = n_lo, n_hi
+        width[sl] = np.where(touch, x_hi - x_lo, 0)
+        d = points[i_hi] - points[i_lo]
+        d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
+        # Inward normal −n must point along +d̂ at the left contact and along −d̂ at the right one; both the
+        # contact point's own normal and its patch's mean must pass.
+        cos_lo = np.minimum(-np.einsum("gi,gi->g", normals[i_lo], d), -np.einsum("gi,gi->g", n_lo, d))
+        cos_hi = np.minimum(np.einsum("gi,gi->g", normals[i_hi], d), np.einsum("gi,gi->g", n_hi, d))
+        cos[sl] = np.minimum(cos_lo, cos_hi)
+        shift = np.where(touch, (np.where(touch, x_lo, 0) + np.where(touch, x_hi, 0)) / 2, 0).astype(np.float32)
+        T_out[sl, :3, 3] += shift[:, None] * T[:, :3, 0] + np.where(touch, depth, 0)[:, None] * T[:, :3, 2]
+        ok[sl] = touch & ~_self_collision(lx - shift[:, None], ly, lz, half, g)
+    ok[~reach] = False
+    return Closure(T_out, width, con, nor, np.where(ok, cos, -1.0), ok)

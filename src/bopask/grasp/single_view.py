@@ -1,0 +1,164 @@
+"""One capture sees one side of an object: trustworthy normals, and a completion of the hidden side.
+
+Normals are re-estimated from the object's own points only (so the table and the background never mix
+in at the silhouette) and marked unreliable at grazing view angles, at the rim of the observed patch
+(depth edges, where flying pixels live) and where the neighbourhood is not a surface.
+The hidden side is hypothesised from a fitted primitive: a surface of revolution about a vertical axis
+when the sides fit one (cans, bottles, jars, bowls standing on the table), otherwise the vertical prism
+over the object's footprint (boxes, and anything else standing on its base). The world is z-up with
+the table at z = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError, cKDTree
+
+from bopask.perception.cloud import voxel_down_normals
+
+MIN_Z_M = 0.003  # object points this close to the table are table or mask leakage
+
+
+@dataclass(frozen=True)
+class ObjectCloud:
+    """Points of one object for grasping, in the world frame [m]."""
+
+    points: np.ndarray  # (N, 3) reliable observed points, then hypothesised hidden ones
+    normals: np.ndarray  # (N, 3) unit outward normals
+    observed: np.ndarray  # (N,) bool: True for measured points
+    primitive: str  # "revolution" | "prism" | "none"
+
+
+def local_normals(points: np.ndarray, viewpoint: np.ndarray, k: int = 24, radius_m: float = 0.012,
+                  max_planarity: float = 0.08, max_rim_offset: float = 0.3, min_cos_view: float = 0.25
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """PCA normals (N, 3) of points (N, 3) [m] facing `viewpoint` (3,), and which are reliable (N,) bool.
+
+    Unreliable: fewer than 6 neighbours within radius_m; smallest/total covariance eigenvalue above
+    max_planarity (an edge or noise); neighbour centroid off the point by more than max_rim_offset of
+    the neighbourhood radius in the tangent plane (the rim of the observed surface: a silhouette or an
+    occlusion edge); |n·view ray| below min_cos_view (grazing, the depth-edge case).
+    """
+    N = len(points)
+    if N < 6:
+        return np.zeros((N, 3)), np.zeros(N, bool)
+    k = min(k, N)
+    dist, idx = cKDTree(points).query(points, k=k)
+    w = (dist <= radius_m).astype(float)
+    cnt = w.sum(1)
+    nb = points[idx]  # (N, k, 3)
+    mean = (w[..., None] * nb).sum(1) / np.maximum(cnt, 1)[:, None]
+    dev = (nb - mean[:, None]) * w[..., None]
+    cov = np.einsum("nki,nkj->nij", dev, dev) / np.maximum(cnt, 1)[:, None, None]
+    evals, evecs = np.linalg.eigh(cov)
+    n = evecs[:, :, 0]
+    ray = viewpoint - points
+    ray /= np.maximum(np.linalg.norm(ray, axis=1, keepdims=True), 1e-12)
+    n *= np.where(np.einsum("ij,ij->i", n, ray) < 0, -1.0, 1.0)[:, None]
+    planarity = evals[:, 0] / np.maximum(evals.sum(1), 1e-18)
+    off = mean - points
+    off -= np.einsum("ij,ij->i", off, n)[:, None] * n
+    r_eff = np.max(np.where(w > 0, dist, 0), axis=1)
+    rim = np.linalg.norm(off, axis=1) > max_rim_offset * np.maximum(r_eff, 1e-9)
+    grazing = np.abs(np.einsum("ij,ij->i", n, ray)) < min_cos_view
+    ok = (cnt >= 6) & (planarity <= max_planarity) & ~rim & ~grazing
+    return n, ok
+
+
+def fit_vertical_axis(points: np.ndarray, normals: np.ndarray, bin_m: float = 0.01, max_rms_m: float = 0.003,
+                      max_radius_m: float = 0.15, min_span_deg: float = 90.0) -> np.ndarray | None:
+    """Centre (2,) [m] of a vertical axis of revolution through the side points, or None when they are
+    not on one: a common-centre circle fit (Kåsa) with one radius per height bin of bin_m [m]."""
+    side = np.abs(normals[:, 2]) < 0.7
+    p = points[side]
+    if len(p) < 30:
+        return None
+    b = np.floor(p[:, 2] / bin_m).astype(np.int64)
+    _, inv = np.unique(b, return_inverse=True)
+    K = int(inv.max()) + 1
+    A = np.zeros((len(p), 2 + K))
+    A[:, 0], A[:, 1] = 2 * p[:, 0], 2 * p[:, 1]
+    A[np.arange(len(p)), 2 + inv] = 1
+    sol, *_ = np.linalg.lstsq(A, (p[:, :2] ** 2).sum(1), rcond=None)
+    c = sol[:2]
+    r2 = sol[2:] + c @ c
+    if np.any(r2 <= 0):
+        return None
+    r_bin = np.sqrt(r2)
+    rho = np.linalg.norm(p[:, :2] - c, axis=1)
+    rms = float(np.sqrt(np.mean((rho - r_bin[inv]) ** 2)))
+    ang = np.sort(np.arctan2(p[:, 1] - c[1], p[:, 0] - c[0]))
+    gaps = np.diff(np.concatenate([ang, ang[:1] + 2 * np.pi]))
+    span = np.rad2deg(2 * np.pi - gaps.max())
+    if rms > max_rms_m or r_bin.max() > max_radius_m or span < min_span_deg:
+        return None
+    return c
+
+
+def revolve(points: np.ndarray, normals: np.ndarray, centre_xy: np.ndarray, step_deg: float = 10.0
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Copies of points and normals (N, 3) turned about the vertical axis through centre_xy (2,) in
+    step_deg steps (the full turn, excluding 0°). Returns (M, 3), (M, 3)."""
+    ang = np.deg2rad(np.arange(step_deg, 360.0, step_deg))
+    c, s = np.cos(ang), np.sin(ang)
+    R = np.zeros((len(ang), 3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1
+    o = np.array([centre_xy[0], centre_xy[1], 0.0])
+    p = np.einsum("aij,nj->ani", R, points - o) + o
+    n = np.einsum("aij,nj->ani", R, normals)
+    return p.reshape(-1, 3), n.reshape(-1, 3)
+
+
+def prism_walls(points: np.ndarray, spacing_m: float, near_m: float = 0.015) -> tuple[np.ndarray, np.ndarray]:
+    """Vertical walls over the convex hull of the points' footprint, each as high as the highest point
+    within near_m [m] of it in plan, sampled every spacing_m [m]. Returns points (M, 3), normals (M, 3)."""
+    xy = points[:, :2]
+    try:
+        hull = ConvexHull(xy)
+    except QhullError:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    ring = xy[hull.vertices]  # counter-clockwise
+    a, b = ring, np.roll(ring, -1, axis=0)
+    seg = b - a
+    length = np.linalg.norm(seg, axis=1)
+    out_n = np.stack([seg[:, 1], -seg[:, 0]], 1) / np.maximum(length, 1e-12)[:, None]  # right of a ccw edge
+    counts = np.maximum(1, np.ceil(length / spacing_m).astype(int))
+    e = np.repeat(np.arange(len(seg)), counts)
+    t = (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) + 0.5) / counts[e]
+    base = a[e] + t[:, None] * seg[e]
+    tree = cKDTree(xy)
+    hits = tree.query_ball_point(base, near_m)
+    top = np.array([points[h, 2].max() if h else points[:, 2].max() for h in hits])
+    levels = np.arange(MIN_Z_M + spacing_m / 2, top.max() + 1e-9, spacing_m)
+    keep = levels[None, :] <= top[:, None]
+    bi, li = np.nonzero(keep)
+    p = np.column_stack([base[bi], levels[li]])
+    n = np.column_stack([out_n[e[bi]], np.zeros(len(bi))])
+    return p, n
+
+
+def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float = 0.004) -> ObjectCloud:
+    """An object's observed points (N, 3) [m, world] with reliable normals, plus the hidden side of the
+    fitted primitive wherever no reliable measurement is near or the surface faces away from the camera.
+    viewpoint: the camera centre (3,) in the world frame."""
+    pts = points[points[:, 2] > MIN_Z_M]
+    n, ok = local_normals(pts, viewpoint)
+    obs_p, obs_n = pts[ok], n[ok]
+    centre = fit_vertical_axis(obs_p, obs_n) if len(obs_p) else None
+    if centre is not None:
+        hid_p, hid_n = revolve(obs_p, obs_n, centre)
+        primitive = "revolution"
+    else:
+        hid_p, hid_n = prism_walls(pts, spacing_m) if len(pts) >= 3 else (np.zeros((0, 3)), np.zeros((0, 3)))
+        primitive = "prism" if len(hid_p) else "none"
+    if len(hid_p):
+        facing_away = np.einsum("ij,ij->i", hid_n, viewpoint - hid_p) < 0
+        far = cKDTree(obs_p).query(hid_p)[0] > 2 * spacing_m if len(obs_p) else np.ones(len(hid_p), bool)
+        sel = (facing_away | far) & (hid_p[:, 2] > MIN_Z_M)
+        hid_p, hid_n = voxel_down_normals(hid_p[sel], hid_n[sel], spacing_m)
+    P = np.concatenate([obs_p, hid_p])
+    Nn = np.concatenate([obs_n, hid_n])
+    observed = np.concatenate([np.ones(len(obs_p), bool), np.zeros(len(hid_p), bool)])
+    return ObjectCloud(P, Nn, observed, primitive)

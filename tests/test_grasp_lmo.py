@@ -1,0 +1,54 @@
+"""Grasps on LM-O frame 3 (real poses; world frame from its real depth), checked against the meshes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import trimesh
+
+from bopask.geometry import transform_points
+from bopask.grasp.api import GraspConfig, colliding_objects, grasp_candidates, object_grasps
+from bopask.io.bop import BopDataset
+from bopask.scene import layout_from_frame
+from test_grasp_truth import Truth, assert_rates, gripper_lattice, summarise
+
+
+@pytest.fixture(scope="module")
+def lmo_layout(lmo_root: Path):
+    from bopask.world.plane import world_from_depth
+
+    ds = BopDataset(lmo_root)
+    fr = ds.scene("test", 2).frame(3)
+    est = world_from_depth(fr.depth_m(), fr.camera.K)
+    lay = layout_from_frame(fr, ds.models, est.T_world_from_cam, "depth")
+    truth = Truth([trimesh.Trimesh(transform_points(o.T_world_from_model, o.model.vertices_m), o.model.faces,
+                                   process=False) for o in lay.objects])
+    return lay, truth
+
+
+def test_lmo_frame3_top5_grasps_hold_and_collide_with_nothing(lmo_layout) -> None:
+    lay, truth = lmo_layout
+    total, missing = summarise(lay, truth, GraspConfig())
+    print("LM-O frame 3:", total, "fitting objects without a grasp:", missing)
+    assert_rates(total)
+    assert missing == []
+
+
+def test_lmo_candidates_and_blockers_are_consistent(lmo_layout) -> None:
+    lay, truth = lmo_layout
+    i = next(k for k, o in enumerate(lay.objects) if o.obj_id == 8)  # the driller stands amid neighbours
+    cands = grasp_candidates(lay, i)
+    free = object_grasps(lay, i, cfg=GraspConfig(top_k=len(cands)))
+    assert [g.score for g in cands] == sorted((g.score for g in cands), reverse=True)
+    blocked = [g for g in cands if colliding_objects(lay, i, g)]
+    assert len(free) == len(cands) - len(blocked)
+    # Each reported blocker truly meets the gripper: some point of its boxes is inside that mesh or within
+    # 4 mm of it (the collision test works on surface samples a few mm apart).
+    assert blocked
+    for g in blocked[:5]:
+        lat = gripper_lattice(g.T_world_from_grasp, g.width_m)
+        for j in colliding_objects(lay, i, g):
+            assert truth.inside(j, lat).any() or truth.distance(j, lat).min() < 0.004
+
+

@@ -1,0 +1,129 @@
+"""Grasp building blocks against known geometry: pair scores vs. the plain-Python reference, friction
+cones, NMS, gripper boxes, closing on a box, single-view completion of a cylinder, backends."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bopask.errors import InputError
+from bopask.grasp.antipodal import pair_scores
+from bopask.grasp.backends import AntipodalBackend, LearnedGraspBackend, grasp_from_hand_pose
+from bopask.grasp.collision import box_hits, lowest_z
+from bopask.grasp.force_closure import friction_cone_margin
+from bopask.grasp.gripper import FRANKA_HAND, keypoints_grasp
+from bopask.grasp.nms import nms
+from bopask.grasp.reference import pair_scores_reference
+from bopask.grasp.single_view import complete_object
+
+
+def box_cloud(size: tuple[float, float, float], step: float = 0.004) -> tuple[np.ndarray, np.ndarray]:
+    """Surface grid points (N, 3) and outward normals of an axis-aligned box centred at the origin."""
+    h = np.asarray(size) / 2
+    pts, nrm = [], []
+    for ax in range(3):
+        o = [k for k in range(3) if k != ax]
+        u = np.arange(-h[o[0]] + step / 2, h[o[0]], step)
+        v = np.arange(-h[o[1]] + step / 2, h[o[1]], step)
+        uu, vv = np.meshgrid(u, v)
+        for sgn in (-1, 1):
+            p = np.zeros((uu.size, 3))
+            p[:, o[0]], p[:, o[1]], p[:, ax] = uu.ravel(), vv.ravel(), sgn * h[ax]
+            n = np.zeros_like(p)
+            n[:, ax] = sgn
+            pts.append(p)
+            nrm.append(n)
+    return np.concatenate(pts), np.concatenate(nrm)
+
+
+def test_pair_scores_match_plain_python_reference() -> None:
+    rng = np.random.default_rng(0)
+    pa, pb = rng.normal(size=(7, 3)) * 0.03, rng.normal(size=(9, 3)) * 0.03
+    na, nb = rng.normal(size=(7, 3)), rng.normal(size=(9, 3))
+    na /= np.linalg.norm(na, axis=1, keepdims=True)
+    nb /= np.linalg.norm(nb, axis=1, keepdims=True)
+    g = np.array([0.0, 0.6, 0.8])
+    ref = pair_scores_reference(pa.tolist(), na.tolist(), pb.tolist(), nb.tolist(), g.tolist(), 0.0, 0.07)
+    assert np.allclose(pair_scores(pa, na, pb, nb, g, 0.0, 0.07), np.array(ref))
+
+
+def test_friction_cone_at_the_limit_angle() -> None:
+    mu = 0.5
+    alpha = np.arctan(mu)
+    c = np.array([[[0.0, 0, 0], [0.05, 0, 0]]] * 2)
+    tilt = np.array([alpha * 0.9, alpha * 1.1])
+    n_left = np.stack([-np.cos(tilt), np.sin(tilt), 0 * tilt], 1)  # outward at the left contact
+    n = np.stack([n_left, np.tile([1.0, 0, 0], (2, 1))], 1)
+    m = friction_cone_margin(c, n, mu)
+    assert m[0] == pytest.approx(0.1, abs=1e-9) and m[1] == pytest.approx(-0.1, abs=1e-9)
+
+
+def test_nms_merges_near_and_keeps_far_or_turned() -> None:
+    T = np.tile(np.eye(4), (4, 1, 1))
+    T[1, :3, 3] = [0.01, 0, 0]  # 1 cm away, same rotation → suppressed
+    T[2, :3, 3] = [0.05, 0, 0]  # 5 cm away → kept
+    c, s = np.cos(np.pi / 2), np.sin(np.pi / 2)
+    T[3, :3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]  # turned 90° about the approach → kept
+    kept = nms(T, np.array([0.9, 0.8, 0.7, 0.6]), 0.03, 30.0)
+    assert kept.tolist() == [0, 2, 3]
+    T[3, :3, :3] = np.diag([-1.0, -1.0, 1.0])  # turned 180°: the same grasp with fingers swapped
+    assert nms(T, np.array([0.9, 0.8, 0.7, 0.6]), 0.03, 30.0).tolist() == [0, 2]
+
+
+def test_gripper_boxes_keypoints_and_table() -> None:
+    kp = keypoints_grasp(0.04, FRANKA_HAND)
+    assert np.allclose(kp[3], [-0.02, 0, 0]) and np.allclose(kp[1], [-0.02, 0, -FRANKA_HAND.finger_length_m])
+    T = np.eye(4)[None].copy()
+    T[0, :3, :3] = np.diag([1.0, -1.0, -1.0])  # approach straight down
+    T[0, 2, 3] = 0.03
+    assert lowest_z(T, np.array([0.05]), FRANKA_HAND)[0] == pytest.approx(0.03)
+    tip_left = np.array([[-0.025 - 0.005, 0, 0.03 + 0.01]])  # inside the left finger, 1 cm above its tip
+    assert box_hits(T, np.array([0.05]), tip_left, FRANKA_HAND)[0].tolist() == [True, False, False, False]
+
+
+def test_antipodal_backend_on_a_box_grasps_its_narrow_side() -> None:
+    pts, nrm = box_cloud((0.05, 0.12, 0.10))
+    grasps = AntipodalBackend(seed=3).propose(pts, nrm)
+    assert grasps and all(g.width_m == pytest.approx(0.05, abs=0.004) for g in grasps[:5])
+    for g in grasps[:5]:
+        assert abs(g.T_world_from_grasp[0, 0]) > 0.95  # closing along the box's x (within the 18° cone)
+        assert np.all(np.abs(np.abs(g.contacts_world[:, 0]) - 0.025) < 1e-9)  # contacts on the x faces
+    assert [g.score for g in grasps] == sorted((g.score for g in grasps), reverse=True)
+    again = AntipodalBackend(seed=3).propose(pts, nrm)
+    assert all(np.array_equal(a.T_world_from_grasp, b.T_world_from_grasp) for a, b in zip(grasps, again, strict=True))
+
+
+def test_single_view_completion_of_a_standing_cylinder() -> None:
+    """Front half of a can seen from +x: the revolution completion puts the hidden back at radius r."""
+    r, h = 0.033, 0.1
+    th = np.deg2rad(np.arange(-80, 81, 3.0))
+    z = np.arange(0.005, h, 0.004)
+    tt, zz = np.meshgrid(th, z)
+    side = np.stack([r * np.cos(tt.ravel()), r * np.sin(tt.ravel()), zz.ravel()], 1)
+    gx, gy = np.meshgrid(np.arange(-r, r, 0.004), np.arange(-r, r, 0.004))
+    disk = np.stack([gx.ravel(), gy.ravel()], 1)
+    disk = disk[np.linalg.norm(disk, axis=1) < r - 0.002]
+    top = np.column_stack([disk, np.full(len(disk), h)])
+    cloud = complete_object(np.concatenate([side, top]), viewpoint=np.array([0.6, 0.0, 0.4]))
+    assert cloud.primitive == "revolution"
+    hidden = cloud.points[~cloud.observed]
+    back = hidden[(hidden[:, 0] < -0.02) & (hidden[:, 2] < h - 0.01)]
+    assert len(back) > 20
+    assert np.allclose(np.linalg.norm(back[:, :2], axis=1), r, atol=0.003)
+
+
+def test_learned_backend_needs_local_weights_and_converts_hand_poses(tmp_path) -> None:
+    with pytest.raises(InputError, match="never downloads"):
+        LearnedGraspBackend("contact_graspnet", tmp_path / "missing.pt")
+    weights = tmp_path / "w.pt"
+    weights.write_bytes(b"x")
+    with pytest.raises(InputError, match="package"):
+        LearnedGraspBackend("m2t2", weights)
+    T_hand = np.eye(4)
+
+    def predict(points, scene):
+        return T_hand[None], np.array([0.04]), np.array([0.7])
+
+    g = LearnedGraspBackend("m2t2", weights, predict).propose(np.zeros((5, 3)))[0]
+    assert np.allclose(g.T_world_from_grasp[:3, 3], [0, 0, 0.1034])  # flange → fingertips (Franka TCP)
+    assert np.allclose(grasp_from_hand_pose(T_hand, 0.04, 0.7).contacts_world[:, 0], [-0.02, 0.02])
