@@ -1,0 +1,128 @@
+"""SPEC "Scoring" metrics per sample, vectorised over all samples of one type.
+
+Inputs are pixel points (u, v) [px]; percentages are 0–100. Each function returns per-sample arrays;
+NaN marks a sample a mean leaves out (e.g. precision of an answer with no points).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from bopask.score.masks import points_hit_masks
+from bopask.score.paths import discrete_frechet, resample_paths
+from bopask.score.polygon import hull_iou
+
+NCE_CAP = 10.0
+NCE_SUCCESS = 2.0
+TRAJ_TOL = 0.05  # of the image diagonal, for the start and the end point
+TRAJ_SAMPLES = 50
+BLOCKER_DILATION = 0.01  # of the image diagonal
+
+# Grasp point orders (center, left base, right base, left tip, right tip) and their relabelings
+_BASE_TIP = [0, 3, 4, 1, 2]
+_LEFT_RIGHT = [0, 2, 1, 4, 3]
+_BOTH = [0, 4, 3, 2, 1]
+
+
+def pose_iou(pred: np.ndarray, gt: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """IoU (%) (n,) of the convex hulls of predicted pred (n, 8, 2) and GT gt (n, 8, 2) corners [px]; 0 where not valid."""
+    iou = np.zeros(len(gt))
+    if valid.any():
+        iou[valid] = 100.0 * hull_iou(pred[valid], gt[valid])
+    return iou
+
+
+def _mean_dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.sqrt(((a - b) ** 2).sum(axis=2)).mean(axis=1)
+
+
+def _nce(errors: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    base = np.sqrt(((gt[:, 1] - gt[:, 2]) ** 2).sum(axis=1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        nce = errors / base
+    return np.where(np.isfinite(nce), np.minimum(nce, NCE_CAP), NCE_CAP)
+
+
+def grasp_nce(pred_px: np.ndarray, gt_px: np.ndarray, image_size: np.ndarray) -> np.ndarray:
+    """BOP-Ask's published NCE (n,): points (n, 5, 2) [px] as x/W, y/H; min over the base↔tip relabeling
+    of the mean point error, ÷ the GT base-to-base distance, capped at 10. NaN predictions → 10."""
+    wh = np.asarray(image_size, dtype=np.float64)[:, None, :]
+    p, g = pred_px / wh, gt_px / wh
+    e = np.minimum(_mean_dist(p, g), _mean_dist(p[:, _BASE_TIP], g))
+    return _nce(e, g)
+
+
+def grasp_nce_sym(pred_px: np.ndarray, gt_px: np.ndarray) -> np.ndarray:
+    """NCE (n,) in pixels, minimised over base↔tip and left↔right (the grasp turned 180° about its
+    approach axis) relabelings; NaN predictions → 10."""
+    e = np.min([_mean_dist(pred_px[:, o], gt_px) for o in ([0, 1, 2, 3, 4], _BASE_TIP, _LEFT_RIGHT, _BOTH)],
+               axis=0)
+    return _nce(e, gt_px)
+
+
+def trajectory_metrics(pred: Sequence[np.ndarray | None], gt: Sequence[np.ndarray],
+                       image_size: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Success (%) (n,): first point within 5% of the image diagonal of the GT start and last point
+    within that of the GT end; Fréchet distance [px] (n,) after resampling both paths to 50 points
+    (NaN for an answer with < 2 points)."""
+    n = len(gt)
+    sr, dist = np.zeros(n), np.full(n, np.nan)
+    ok = np.array([p is not None and len(p) >= 2 for p in pred], dtype=bool)
+    if not ok.any():
+        return sr, dist
+    idx = np.flatnonzero(ok)
+    P = [pred[i] for i in idx]
+    G = [gt[i] for i in idx]
+    tol = TRAJ_TOL * np.hypot(image_size[idx, 0], image_size[idx, 1])
+    first = np.array([p[0] for p in P])
+    last = np.array([p[-1] for p in P])
+    g0 = np.array([g[0] for g in G])
+    g1 = np.array([g[-1] for g in G])
+    hit = (np.hypot(*(first - g0).T) <= tol) & (np.hypot(*(last - g1).T) <= tol)
+    sr[idx] = 100.0 * hit
+    dist[idx] = discrete_frechet(resample_paths(P, TRAJ_SAMPLES), resample_paths(G, TRAJ_SAMPLES))
+    return sr, dist
+
+
+def rearrangement_metrics(pred: Sequence[np.ndarray], blockers: Sequence[Sequence[dict]],
+                          image_size: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Recall and precision (%) (n,) of predicted points (k_i, 2) [px] against each sample's blockers
+    (their `mask_rle`, dilated by 1% of the image diagonal). Recall is NaN without blockers,
+    precision NaN without predicted points."""
+    n = len(pred)
+    rles: list[dict] = []
+    q_uv, q_mask, q_rad, q_point = [], [], [], []
+    point_base = np.zeros(n + 1, dtype=np.int64)
+    blk_base = np.zeros(n + 1, dtype=np.int64)
+    for i, (pts, blk) in enumerate(zip(pred, blockers, strict=True)):
+        point_base[i + 1] = point_base[i] + len(pts)
+        blk_base[i + 1] = blk_base[i] + len(blk)
+        r = BLOCKER_DILATION * float(np.hypot(*image_size[i]))
+        rles.extend(b["mask_rle"] for b in blk)
+        for k, p in enumerate(pts):
+            for j in range(len(blk)):
+                q_uv.append(p)
+                q_mask.append(blk_base[i] + j)
+                q_rad.append(r)
+                q_point.append(point_base[i] + k)
+    hit = points_hit_masks(np.asarray(q_uv, dtype=np.float64).reshape(-1, 2), np.asarray(q_mask, dtype=np.int64),
+                           rles, np.asarray(q_rad, dtype=np.float64))
+    q_mask_a, q_point_a = np.asarray(q_mask, dtype=np.int64), np.asarray(q_point, dtype=np.int64)
+    blocker_hit = np.zeros(len(rles), dtype=bool)
+    np.logical_or.at(blocker_hit, q_mask_a[hit], True)
+    point_hit = np.zeros(int(point_base[-1]), dtype=bool)
+    np.logical_or.at(point_hit, q_point_a[hit], True)
+    nb = np.diff(blk_base)
+    npt = np.diff(point_base)
+    hb = np.bincount(np.repeat(np.arange(n), nb), weights=blocker_hit, minlength=n)
+    hp = np.bincount(np.repeat(np.arange(n), npt), weights=point_hit, minlength=n)
+    recall = np.where(nb > 0, 100.0 * hb / np.maximum(nb, 1), np.nan)
+    precision = np.where(npt > 0, 100.0 * hp / np.maximum(npt, 1), np.nan)
+    return recall, precision
+
+
+def label_accuracy(pred: Sequence[bool | None], gt: Sequence[bool]) -> np.ndarray:
+    """Accuracy (%) (n,) of yes/no answers; an unreadable answer (None) is wrong."""
+    return np.array([100.0 if p is not None and p == g else 0.0 for p, g in zip(pred, gt, strict=True)])
