@@ -1,0 +1,136 @@
+"""`bopask plan`: a collision-free path carrying one object to the location of another.
+
+Two inputs: a capture folder (objects are the mask's instance ids), or a BOP frame
+(`ROOT --split S --scene N --frame F`, objects by obj_id, or by gt index with --from-gt / --to-gt).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import typer
+
+from bopask.app import app, emit_json
+from bopask.errors import InputError
+from bopask.plan.api import Backend, PlanConfig
+from bopask.scene import Layout
+
+
+@dataclass(frozen=True)
+class PlanCommandConfig:
+    target: Path  # capture folder or BOP root
+    from_id: int | None = None  # capture: instance id; BOP: obj_id
+    to_id: int | None = None
+    from_gt: int | None = None  # BOP: gt index in the frame's scene_gt
+    to_gt: int | None = None
+    split: str | None = None
+    scene: int | None = None
+    frame: int | None = None
+    backend: Backend = "rrt"
+    seed: int = 0
+    clearance_m: float = 0.02
+
+
+def _bop_layout(cfg: PlanCommandConfig) -> Layout:
+    """The one-frame layout of a BOP frame, with its world frame (given, from depth, or from the models)."""
+    from bopask.errors import FrameSkipped
+    from bopask.io.bop import BopDataset
+    from bopask.world.layouts import scene_layouts
+
+    if cfg.split is None or cfg.scene is None or cfg.frame is None:
+        raise InputError("a BOP root needs --split, --scene and --frame", cfg.target)
+    ds = BopDataset(cfg.target)
+    scene = ds.scene(cfg.split, cfg.scene)
+    if cfg.frame not in scene.im_ids:
+        raise InputError(f"no frame {cfg.frame} in scene {cfg.scene} (have {scene.im_ids[:20]}...)", cfg.target)
+    skipped: list[FrameSkipped] = []
+    layouts = scene_layouts(ds, cfg.split, cfg.scene, frames=[cfg.frame], skipped=skipped)
+    if not layouts:
+        raise InputError(f"frame {cfg.frame} unusable: {'; '.join(e.line() for e in skipped) or 'no layout'}",
+                         cfg.target)
+    return layouts[0]
+
+
+def _capture_layout(cfg: PlanCommandConfig) -> Layout:
+    from bopask.io.capture import load_capture
+    from bopask.world.capture import capture_layout
+
+    return capture_layout(load_capture(cfg.target))
+
+
+def _object_index(layout: Layout, obj_id: int | None, gt_idx: int | None, flag: str, path: Path) -> int:
+    """Index into layout.objects of the object named by id (unique) or gt index."""
+    have = [o.key for o in layout.objects]
+    if gt_idx is not None:
+        hits = [k for k, o in enumerate(layout.objects) if o.gt_idx == gt_idx]
+    elif obj_id is not None:
+        hits = [k for k, o in enumerate(layout.objects) if o.obj_id == obj_id]
+    else:
+        raise InputError(f"--{flag} or --{flag}-gt is required; objects (id, gt index): {have}", path)
+    if not hits:
+        raise InputError(f"no object with {'gt index' if gt_idx is not None else 'id'} "
+                         f"{gt_idx if gt_idx is not None else obj_id}; objects (id, gt index): {have}", path)
+    if len(hits) > 1:
+        raise InputError(f"id {obj_id} names {len(hits)} objects; pick one with --{flag}-gt among "
+                         f"{[layout.objects[k].gt_idx for k in hits]}", path)
+    return hits[0]
+
+
+def plan_command(cfg: PlanCommandConfig) -> dict:
+    """SPEC's plan result: T_world_from_cam, path_world, path_cam, path_2d (reference view), plus details."""
+    from bopask.plan.api import plan_path
+    from bopask.plan.project import project_path
+
+    if not cfg.target.exists():
+        raise InputError("does not exist", cfg.target)
+    is_capture = (cfg.target / "camera.json").is_file() and not (cfg.target / "models").is_dir()
+    layout = _capture_layout(cfg) if is_capture else _bop_layout(cfg)
+    if len(layout.objects) < 2:
+        raise InputError(f"needs at least two objects, found {len(layout.objects)}", cfg.target)
+    i = _object_index(layout, cfg.from_id, cfg.from_gt, "from", cfg.target)
+    j = _object_index(layout, cfg.to_id, cfg.to_gt, "to", cfg.target)
+    if i == j:
+        raise InputError("--from and --to name the same object", cfg.target)
+    path = plan_path(layout, i, j, PlanConfig(clearance_m=cfg.clearance_m, backend=cfg.backend), cfg.seed)
+    view = layout.views[0]
+    out: dict = {"T_world_from_cam": np.asarray(view.T_world_from_cam).tolist()}
+    if path is None:
+        return out | {"path_world": [], "path_cam": [], "path_2d": [], "found": False}
+    path_cam, path_2d = project_path(view, path)
+    return out | {"path_world": path.tolist(), "path_cam": path_cam.tolist(), "path_2d": path_2d.tolist(),
+                  "found": True,
+                  "from": {"id": layout.objects[i].obj_id, "gt_idx": layout.objects[i].gt_idx},
+                  "to": {"id": layout.objects[j].obj_id, "gt_idx": layout.objects[j].gt_idx},
+                  "length_m": float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()),
+                  "world_source": layout.world_source, "backend": cfg.backend, "seed": cfg.seed}
+
+
+@app.command()
+def plan(target: Path = typer.Argument(..., help="capture folder, or BOP dataset root (with --split/--scene/--frame)"),
+         from_id: int | None = typer.Option(None, "--from", help="object to move: instance id (capture) or obj_id (BOP)"),
+         to_id: int | None = typer.Option(None, "--to", help="target object: instance id (capture) or obj_id (BOP)"),
+         from_gt: int | None = typer.Option(None, "--from-gt", help="BOP: object to move by gt index"),
+         to_gt: int | None = typer.Option(None, "--to-gt", help="BOP: target object by gt index"),
+         split: str | None = typer.Option(None, "--split"),
+         scene: int | None = typer.Option(None, "--scene"),
+         frame: int | None = typer.Option(None, "--frame"),
+         backend: str = typer.Option("rrt", "--backend", help="rrt | ompl-rrt | ompl-rrtconnect"),
+         seed: int = typer.Option(0, "--seed"),
+         clearance_m: float = typer.Option(0.02, "--clearance", help="[m] kept from obstacles"),
+         json: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
+    """Plan a collision-free path from above one object to above another; world, camera and pixel points."""
+    if backend not in ("rrt", "ompl-rrt", "ompl-rrtconnect"):
+        raise InputError(f"unknown backend {backend!r}; choose rrt, ompl-rrt or ompl-rrtconnect")
+    cfg = PlanCommandConfig(target, from_id, to_id, from_gt, to_gt, split, scene, frame, backend, seed, clearance_m)
+    res = plan_command(cfg)
+    if json:
+        emit_json(res | {"config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()}})
+        return
+    if not res["found"]:
+        typer.echo("no collision-free path found")
+        raise typer.Exit(1)
+    typer.echo(f"path of {len(res['path_world'])} waypoints, {res['length_m']:.3f} m")
+    for w, uv in zip(res["path_world"], res["path_2d"], strict=True):
+        typer.echo(f"  world [{w[0]:+.3f} {w[1]:+.3f} {w[2]:+.3f}] m   pixel ({uv[0]:.1f}, {uv[1]:.1f})")
