@@ -32,37 +32,83 @@ def box_depth(T_world_from_cam: np.ndarray) -> np.ndarray:
     return render_instance(verts_cam, np.asarray(mesh.faces), K, 640, 480).depth_m
 
 
-@pytest.mark.parametrize("approach", ["top", "side"])
-def test_lifted_keypoints_give_back_the_grasp(approach: str) -> None:
-    T_wc = camera_45deg()
-    if approach == "top":  # across the 5 cm side, tips 2 cm below the top
-        R = np.stack([[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]], axis=1)
-        T_wg, width = make_T(R, [0, 0, 0.10]), 0.05
-    else:  # horizontal approach along +y (away from the camera), closing across x
-        R = np.stack([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]], axis=1)
-        T_wg, width = make_T(R, [0, 0, 0.08]), 0.05
+def grasp_frame(approach: np.ndarray, closing: np.ndarray) -> np.ndarray:
+    z = approach / np.linalg.norm(approach)
+    x = closing - (closing @ z) * z
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z], axis=1)
+
+
+# Known grasps on the box: (approach, closing axis, origin [m], width [m]).
+GRASPS = {
+    "top": ([0, 0, -1.0], [1.0, 0, 0], [0, 0, 0.10], 0.05),  # across the 5 cm side, tips 2 cm below the top
+    "side": ([0, 1.0, 0], [1.0, 0, 0], [0, 0, 0.08], 0.05),  # horizontal, away from the camera
+    "side_tilted_closing": ([0, 1.0, 0], [1.0, 0, 0.8], [0, 0, 0.07], 0.064),  # closing axis 39° off horizontal
+    "oblique": ([0, 1.0, -1.0], [1.0, 0, 0], [0, 0, 0.09], 0.05),  # from above at 45°
+    "toward_camera": ([0.0, -1.0, 0], [1.0, 0, 0.3], [0, 0, 0.08], 0.052),  # palm beyond the box, tilted closing
+}
+
+
+def answer_points(T_wc: np.ndarray, T_wg: np.ndarray, width: float, round_px: bool) -> np.ndarray:
     pts = keypoints_2d(invert_T(T_wc) @ T_wg, width, K, FRANKA_HAND)
     uv = np.array([pts[k] for k in ("center", "left_base", "right_base", "left_tip", "right_tip")])
-    g = lift_grasp(uv, box_depth(T_wc), K, T_wc, FRANKA_HAND)
+    return np.round(uv) if round_px else uv  # a model writes whole pixels
+
+
+@pytest.mark.parametrize("round_px", [False, True])
+@pytest.mark.parametrize("name", list(GRASPS))
+def test_lifted_keypoints_give_back_the_grasp(name: str, round_px: bool) -> None:
+    T_wc = camera_45deg()
+    approach, closing, origin, width = GRASPS[name]
+    T_wg = make_T(grasp_frame(np.array(approach, float), np.array(closing, float)), origin)
+    g = lift_grasp(answer_points(T_wc, T_wg, width, round_px), box_depth(T_wc), K, T_wc, FRANKA_HAND)
     assert g is not None
-    assert np.linalg.norm(g.T_world_from_grasp[:3, 3] - T_wg[:3, 3]) < 0.04  # along the view ray, mostly
-    assert abs(g.T_world_from_grasp[:3, 0] @ T_wg[:3, 0]) > 0.999  # closing axis (either sign)
-    assert g.T_world_from_grasp[:3, 2] @ T_wg[:3, 2] > 0.999  # approach
-    assert g.width_m == pytest.approx(width, abs=0.003)
+    T = g.T_world_from_grasp
+    # Across the view ray the origin is fixed by the pixels; along it, only by the surface seen between
+    # the tips (plus half the width): on the side grasp the tips reach 5 cm behind the front face.
+    ray = T_wg[:3, 3] - T_wc[:3, 3]
+    ray /= np.linalg.norm(ray)
+    err = T[:3, 3] - T_wg[:3, 3]
+    assert np.linalg.norm(err - (err @ ray) * ray) < 0.01
+    assert abs(err @ ray) < 0.04
+    assert np.degrees(np.arccos(min(1.0, abs(T[:3, 0] @ T_wg[:3, 0])))) < 6  # closing axis (either sign)
+    assert np.degrees(np.arccos(min(1.0, T[:3, 2] @ T_wg[:3, 2]))) < 6  # approach
+    assert g.width_m == pytest.approx(width, abs=0.005)
+    np.testing.assert_allclose(g.contacts_world[1] - g.contacts_world[0], T[:3, 0] * g.width_m, atol=1e-9)
 
 
-def test_lifted_top_grasp_holds_in_physics() -> None:
+def test_occluder_depth_is_kept_out_by_the_object_mask() -> None:
+    # A wall between the camera and the box hides the tips' midpoint: the box's own visible pixels
+    # (its mask) give its depth instead.
+    T_wc = camera_45deg()
+    approach, closing, origin, width = GRASPS["top"]
+    T_wg = make_T(grasp_frame(np.array(approach, float), np.array(closing, float)), origin)
+    uv = answer_points(T_wc, T_wg, width, True)
+    depth = box_depth(T_wc)
+    mask = depth > 0
+    u, v = np.round((uv[3] + uv[4]) / 2).astype(int)
+    occluded = depth.copy()
+    occluded[v - 6:v + 7, u - 6:u + 7] = 0.3  # a post 30 cm from the camera
+    mask[v - 6:v + 7, u - 6:u + 7] = False
+    near = lift_grasp(uv, occluded, K, T_wc, FRANKA_HAND)
+    g = lift_grasp(uv, occluded, K, T_wc, FRANKA_HAND, mask)
+    assert near is not None and np.linalg.norm(near.T_world_from_grasp[:3, 3] - T_wg[:3, 3]) > 0.1
+    assert g is not None and np.linalg.norm(g.T_world_from_grasp[:3, 3] - T_wg[:3, 3]) < 0.03
+
+
+def test_lifted_top_and_side_grasps_hold_in_physics() -> None:
     pytest.importorskip("mujoco")
     from bopask.sim.scene import build_scene
     from bopask.sim.trial import grasp_trial
     from test_sim_grasp import box_layout
 
     T_wc = camera_45deg()
-    R = np.stack([[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]], axis=1)
-    pts = keypoints_2d(invert_T(T_wc) @ make_T(R, [0, 0, 0.10]), 0.05, K, FRANKA_HAND)
-    uv = np.array([pts[k] for k in ("center", "left_base", "right_base", "left_tip", "right_tip")])
-    g = lift_grasp(uv, box_depth(T_wc), K, T_wc, FRANKA_HAND)
-    assert grasp_trial(build_scene(box_layout(BOX)), 0, g).success
+    scene = build_scene(box_layout(BOX))
+    for name in ("top", "side"):
+        approach, closing, origin, width = GRASPS[name]
+        T_wg = make_T(grasp_frame(np.array(approach, float), np.array(closing, float)), origin)
+        g = lift_grasp(answer_points(T_wc, T_wg, width, True), box_depth(T_wc), K, T_wc, FRANKA_HAND)
+        assert grasp_trial(scene, 0, g).success, name
 
 
 def test_grasp_center_without_depth_is_not_lifted() -> None:
@@ -79,6 +125,18 @@ def test_path_points_meet_the_20cm_plane() -> None:
     assert lift_path(uv[:1], K, T_wc) is None
     sky = np.array([[320.0, -2000.0], [320.0, -2000.0]])  # rays above the horizon never come down to 20 cm
     assert lift_path(sky, K, T_wc) is None
+
+
+def test_path_ends_come_back_over_their_objects() -> None:
+    # A planned path: from 5 cm over a 12 cm box at the origin up and over to 5 cm over a can at x = 0.3.
+    T_wc = camera_45deg()
+    path = np.array([[0.0, 0.0, 0.17], [0.1, 0.05, 0.26], [0.2, 0.05, 0.24], [0.3, 0.0, 0.15]])
+    uv = project(transform_points(invert_T(T_wc), path), K)
+    lifted = lift_path(uv, K, T_wc, ends_xy=np.array([[0.0, 0.0], [0.3, 0.0]]))
+    np.testing.assert_allclose(lifted[[0, -1]], path[[0, -1]], atol=1e-9)
+    assert np.all(lifted[1:-1, 2] > 0.15) and np.all(lifted[1:-1, 2] < 0.17)  # between the ends' heights
+    flat = lift_path(uv, K, T_wc)  # the fixed 20 cm plane puts the 15 cm end several cm off
+    assert np.linalg.norm(flat[-1, :2] - path[-1, :2]) > 0.04
 
 
 def test_rotation_helper_consistency() -> None:

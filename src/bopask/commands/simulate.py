@@ -69,6 +69,7 @@ class SimulatePredictionsConfig:
     out: Path  # a dataset written by `generate`
     predictions: Path  # JSONL {"id", "prediction"}
     bop_root: Path | None = None  # default: the manifest's source.root
+    reference: bool = False  # also execute each record's own target (the planned grasp or path)
     json: bool = False
 
 
@@ -77,18 +78,55 @@ def simulate_predictions(cfg: SimulatePredictionsConfig) -> dict:
     from bopask.sim.answers import execute_answers, read_jsonl, summarize_answers
 
     answers = {str(p.get("id")): p.get("prediction") for p in read_jsonl(cfg.predictions) if isinstance(p, dict)}
-    return summarize_answers(execute_answers(cfg.out, answers, cfg.bop_root))
+    return summarize_answers(execute_answers(cfg.out, answers, cfg.bop_root, reference=cfg.reference))
 
 
 @simulate_app.command("predictions")
 def predictions_command(out: Path = typer.Argument(..., help="dataset folder written by `bopask generate`"),
                         predictions: Path = typer.Option(..., "--predictions", help="JSONL of {id, prediction}"),
                         bop_root: Path | None = typer.Option(None, "--bop-root", help="source BOP root"),
+                        reference: bool = typer.Option(False, "--reference",
+                                                       help="also execute the planned targets, for comparison"),
                         json_out: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
     """Lift a model's grasp and trajectory answers to 3D and execute them in MuJoCo."""
-    cfg = SimulatePredictionsConfig(out, predictions, bop_root, json_out)
+    cfg = SimulatePredictionsConfig(out, predictions, bop_root, reference, json_out)
     res = simulate_predictions(cfg)
     if cfg.json:
         emit_json(res)
         return
     typer.echo(f"{res['records']} answers executed: robot success {res['robot_success_rate']:.1%}")
+
+
+@dataclass(frozen=True)
+class SimulateShoppingConfig:
+    seed: int = 0  # items, shelves (and episode e uses seed + e)
+    items: int = 3  # 1–4: a bottle, a flat item, another, a second bottle
+    episodes: int = 1
+    json: bool = False
+
+
+def simulate_shopping(cfg: SimulateShoppingConfig) -> dict:
+    """Pick-and-place success of the shopping scenario: shelves → basket → goal area, per item."""
+    from bopask.errors import InputError
+    from bopask.sim.shopping import run_shopping, summarize_shopping
+
+    if not 1 <= cfg.items <= 4:
+        raise InputError(f"--items must be 1–4, got {cfg.items}")
+    if cfg.episodes < 1:
+        raise InputError(f"--episodes must be at least 1, got {cfg.episodes}")
+    outcomes = [o for e in range(cfg.episodes) for o in run_shopping(cfg.seed + e, cfg.items)]
+    return summarize_shopping(outcomes) | {"episodes": cfg.episodes, "seed": cfg.seed}
+
+
+@simulate_app.command("shopping")
+def shopping_command(seed: int = typer.Option(0, "--seed", help="seed of the items and their shelves"),
+                     items: int = typer.Option(3, "--items", help="items per episode (1–4)"),
+                     episodes: int = typer.Option(1, "--episodes", help="episodes, seeds seed, seed + 1, ..."),
+                     json_out: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
+    """The shopping robot: grocery items from shelves into a basket, then to a goal area, in MuJoCo."""
+    res = simulate_shopping(SimulateShoppingConfig(seed, items, episodes, json_out))
+    if json_out:
+        emit_json(res)
+        return
+    typer.echo(f"{res['items']} items: basket {res['basket_rate']:.1%}, goal {res['goal_rate']:.1%}, "
+               f"success {res['success_rate']:.1%}")

@@ -15,15 +15,19 @@ from bopask.scene import layout_from_frame
 from bopask.sim.config import SimConfig
 
 EXECUTED_TYPES = ("grasp", "trajectory")
-PATH_HEIGHT_M = 0.20  # trajectory points are lifted to this height above the table
+PATH_HEIGHT_M = 0.20  # a path whose objects are unknown is lifted to this height above the table
 
 
 @dataclass(frozen=True)
 class AnswerOutcome:
+    """One executed answer. `planned`: the same record's ground truth (the planner's grasp, or its path)
+    executed the same way, when asked for (None otherwise) — the reference the answer is compared with."""
+
     id: str
     type: str
     valid: bool  # parsed and lifted to 3D
     success: bool
+    planned: bool | None = None
 
 
 def read_jsonl(path: Path) -> list[dict]:
@@ -52,9 +56,11 @@ def _bop_root(out: Path, bop_root: Path | None) -> Path:
 
 
 def execute_answers(out: Path, answers: dict[str, str], bop_root: Path | None = None,
-                    cfg: SimConfig | None = None) -> list[AnswerOutcome]:
-    """Run answers {record id: raw model text} for the grasp and trajectory records of dataset OUT."""
+                    cfg: SimConfig | None = None, reference: bool = False) -> list[AnswerOutcome]:
+    """Run answers {record id: raw model text} for the grasp and trajectory records of dataset OUT;
+    with `reference`, also each record's own target (see AnswerOutcome.planned)."""
     from bopask.grasp.api import object_grasps
+    from bopask.grasp.types import Grasp
     from bopask.score.dialects import detect_dialect
     from bopask.score.parse import parse_grasp, parse_points
     from bopask.sim.evaluate import world_of_frame
@@ -78,32 +84,46 @@ def execute_answers(out: Path, answers: dict[str, str], bop_root: Path | None = 
         scene = build_scene(layout, FRANKA_HAND, cfg)
         depth, K = frame.depth_m(), frame.camera.K
         for r in recs:
-            size = tuple(r["image_size"])
+            size, t = tuple(r["image_size"]), r["target"]
             dialect = detect_dialect(r["question"], size)
             text = answers[r["id"]]
+            planned = None
             if r["type"] == "grasp":
                 pts = parse_grasp(text, size, dialect)
-                g = None if pts is None or depth is None else lift_grasp(pts, depth, K, T_wc, FRANKA_HAND)
-                i = layout.object_index(r["target"]["obj_id"], r["target"]["gt_idx"])
-                ok = g is not None and grasp_trial(scene, i, g).success
+                mask = frame.mask(t["gt_idx"])  # the named object's visible pixels keep an occluder's depth out
+                g = None if pts is None or depth is None else lift_grasp(pts, depth, K, T_wc, FRANKA_HAND, mask)
+                i = layout.object_index(t["obj_id"], t["gt_idx"])
+                valid, ok = g is not None, g is not None and grasp_trial(scene, i, g).success
+                if reference:
+                    g_ref = Grasp(T_wc @ np.asarray(t["T_cam_from_grasp"], float), float(t["width_m"]), 0.0,
+                                  np.zeros((2, 3)))
+                    planned = grasp_trial(scene, i, g_ref).success
             else:
-                path = lift_path(parse_points(text, size, dialect), K, T_wc, PATH_HEIGHT_M)
-                src = r["target"]["from"]
-                i = layout.object_index(src["obj_id"], src["gt_idx"])
-                grasps = object_grasps(layout, i) if path is not None else []
-                goal = np.asarray(r["target"]["path_world"], float)[-1, :2]
-                g = grasps[0] if grasps else None
-                ok = g is not None and pick_and_place(scene, i, g, path, goal).success
-            outcomes.append(AnswerOutcome(r["id"], r["type"], g is not None, bool(ok)))
+                i = layout.object_index(t["from"]["obj_id"], t["from"]["gt_idx"])
+                j = layout.object_index(t["to"]["obj_id"], t["to"]["gt_idx"])
+                ends_xy = np.stack([layout.objects[k].center_world()[:2] for k in (i, j)])
+                path = lift_path(parse_points(text, size, dialect), K, T_wc, PATH_HEIGHT_M, ends_xy)
+                path_ref = np.asarray(t["path_world"], float)
+                grasps = object_grasps(layout, i) if path is not None or reference else []
+                valid = path is not None
+                ok = bool(grasps) and valid and pick_and_place(scene, i, grasps[0], path, path_ref[-1, :2]).success
+                if reference:
+                    planned = bool(grasps) and pick_and_place(scene, i, grasps[0], path_ref).success
+            outcomes.append(AnswerOutcome(r["id"], r["type"], valid, bool(ok), planned))
     return outcomes
 
 
 def summarize_answers(outcomes: list[AnswerOutcome]) -> dict:
-    """Robot success rates (0–1): overall and per executed type, with counts and answers that could not be run."""
-    res: dict = {"records": len(outcomes),
-                 "robot_success_rate": float(np.mean([o.success for o in outcomes])) if outcomes else 0.0}
+    """Robot success rates (0–1): overall and per executed type, with counts, answers that could not be
+    run, and (when the reference was run) the planned targets' own rate beside each."""
+    rate = lambda xs: float(np.mean(xs)) if len(xs) else 0.0  # noqa: E731
+    res: dict = {"records": len(outcomes), "robot_success_rate": rate([o.success for o in outcomes])}
+    ref = [o for o in outcomes if o.planned is not None]
+    if ref:
+        res["planned_success_rate"] = rate([o.planned for o in ref])
     for t in EXECUTED_TYPES:
         os_ = [o for o in outcomes if o.type == t]
-        res[t] = {"n": len(os_), "invalid": sum(not o.valid for o in os_),
-                  "success_rate": float(np.mean([o.success for o in os_])) if os_ else 0.0}
+        res[t] = {"n": len(os_), "invalid": sum(not o.valid for o in os_), "success_rate": rate([o.success for o in os_])}
+        if ref:
+            res[t]["planned_success_rate"] = rate([o.planned for o in os_ if o.planned is not None])
     return res

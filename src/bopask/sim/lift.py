@@ -1,37 +1,54 @@
 """A model's 2D answers lifted to 3D: grasp points → a grasp pose, trajectory points → a world path.
 
 Grasp (SPEC keypoints: center = midpoint of the finger bases, then left/right base, left/right tip,
-[px]): the closing axis and width come from the two tips' rays met with the horizontal plane
-through the grasp origin (the closing axis of a top-down or horizontal grasp is horizontal);
-the approach is snapped to top-down or horizontal (the two families grasps come in), whichever is
-nearer the lifted base → tip direction; the fingertips' midpoint is put half a finger length
-beyond the surface seen at the center pixel, along the approach. (Where along its ray the base
-midpoint floats cannot be told from one view: the rays of the five points are nearly parallel.)
-Trajectory: each point's ray meets the horizontal plane `height_m` above the table.
+[px]). The gripper's geometry is known (fingers finger_length_m long, parallel, tips ±width/2 along
+the closing axis x, bases −z·finger_length behind them), so at a given depth the 5 points fix the
+pose: the base → tip direction in the image and its foreshortening give the approach z (up to the
+sign of its component along the view ray), the left → right tip direction and z ⟂ x give the
+closing axis, and the tips' spread the width. Both signs are fitted to the 5 points by least
+squares (full perspective: the nearer finger looks longer, which is what tells them apart); the depth
+of the grasp origin is the surface seen between the tips plus half the width (the origin lies inside
+the object, between the two contacts). A physically impossible solution (a finger base under the
+table, an approach from below) is dropped; of the rest the better fit wins, a near tie the more
+downward approach (the likelier grasp).
+Trajectory: a point's height cannot be seen, so the path's ends are put over the objects it joins
+(the point of each end's ray nearest the vertical through that object's centre), and the points
+between at heights interpolated along the image path; without the objects, every point meets the
+horizontal plane `height_m` above the table.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from bopask.geometry import make_T, pixel_rays, transform_directions, transform_points
-from bopask.grasp.gripper import Gripper
+from bopask.geometry import make_T, pixel_rays, project, transform_directions, transform_points
+from bopask.grasp.gripper import Gripper, keypoints_grasp
 from bopask.grasp.types import Grasp
 
-_DEPTH_WINDOW_PX = 2  # median over a (2·2+1)² window: one pixel may be a hole or an edge
-_TOP_DOWN_BONUS = 0.2  # cosine margin a horizontal approach must beat top-down by
+_DEPTH_WINDOW_PX = 2  # a (2·2+1)² window: one pixel may be a hole or an edge
+_NEAR_PERCENTILE = 20  # the grasped part lies in front of what the window also sees past a thin neck
+_DEPTH_ITERS = 3  # origin depth ↔ width: the depth depends on the fitted width, which scales with it
+_TIE_PX = 0.05  # fits this close [px] (below pixel rounding) are a tie, won by the more downward approach
+_MAX_UP = 0.25  # an approach rising more steeply than this (world z of the unit approach) is not reachable
 
 
-def depth_at(depth_m: np.ndarray, uv_px: np.ndarray) -> float | None:
-    """Median valid depth [m] around pixel uv_px (2,) in depth_m (H, W); None when none is valid."""
+def depth_at(depth_m: np.ndarray, uv_px: np.ndarray, mask: np.ndarray | None = None) -> float | None:
+    """Near-side depth [m] around pixel uv_px (2,) in depth_m (H, W): the 20th percentile of the valid
+    depths of a (2·2+1)² window (within `mask` (H, W) bool when given; the mask's median when the
+    window holds none of it); None when nothing is valid."""
     H, W = depth_m.shape
     u, v = int(round(uv_px[0])), int(round(uv_px[1]))
-    if not (0 <= u < W and 0 <= v < H):
-        return None
+    valid = np.isfinite(depth_m) & (depth_m > 0)
+    if mask is not None:
+        valid &= mask
     r = _DEPTH_WINDOW_PX
-    win = depth_m[max(0, v - r):v + r + 1, max(0, u - r):u + r + 1]
-    win = win[np.isfinite(win) & (win > 0)]
-    return float(np.median(win)) if len(win) else None
+    win = (slice(max(0, v - r), max(0, v + r + 1)), slice(max(0, u - r), max(0, u + r + 1)))
+    near = depth_m[win][valid[win]]
+    if len(near):
+        return float(np.percentile(near, _NEAR_PERCENTILE))
+    if mask is not None and valid.any():
+        return float(np.median(depth_m[valid]))
+    return None
 
 
 def _unit(v: np.ndarray) -> np.ndarray | None:
@@ -39,88 +56,132 @@ def _unit(v: np.ndarray) -> np.ndarray | None:
     return v / n if n > 1e-9 else None
 
 
-def snap_approach(x_world: np.ndarray, guess_cam: np.ndarray, T_world_from_cam: np.ndarray) -> np.ndarray | None:
-    """Unit approach (3,) [world] ⟂ x_world: top-down (as far as x allows) or one of the two horizontal
-    directions, whichever seen from the camera points most like the image-plane direction guess_cam (3,);
-    top-down wins near-ties, as it is both the likelier grasp and the one a horizontal one towards the
-    camera looks like."""
-    g = _unit(np.array([guess_cam[0], guess_cam[1], 0.0]))
-    if g is None:
-        return None
-    down = np.array([0.0, 0.0, -1.0])
-    horiz = _unit(np.cross(x_world, down))
-    cands, bonus = [], []
-    top = _unit(down - (down @ x_world) * x_world)
-    if top is not None:
-        cands.append(top)
-        bonus.append(_TOP_DOWN_BONUS)
-    if horiz is not None:
-        cands += [horiz, -horiz]
-        bonus += [0.0, 0.0]
-    if not cands:
-        return None
-    R_cam_from_world = T_world_from_cam[:3, :3].T
-    seen = [(R_cam_from_world @ c)[:2] for c in cands]
-    score = [b + (float(sv @ g[:2]) / max(float(np.linalg.norm(sv)), 1e-9)) for sv, b in zip(seen, bonus, strict=True)]
-    return cands[int(np.argmax(score))]
+def _frame(x: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Rotation (3, 3) with columns x, z × x, z (SPEC grasp frame) from unit z and x (made ⟂ z)."""
+    x = x - (x @ z) * z
+    x = x / np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z], axis=1)
 
 
-def _tips_at_height(rays_tips_world: np.ndarray, cam_origin: np.ndarray, z_m: float) -> np.ndarray | None:
-    """The two tip rays (2, 3) [world directions] met with the plane z = z_m: (2, 3) [m], or None."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = (z_m - cam_origin[2]) / rays_tips_world[:, 2]
-    if not np.all(np.isfinite(t) & (t > 0)):
-        return None
-    return cam_origin + t[:, None] * rays_tips_world
+def initial_grasps(uv_px: np.ndarray, K: np.ndarray, depth_origin_m: float, gripper: Gripper
+                   ) -> list[tuple[np.ndarray, float]]:
+    """The two mirror guesses [(T_cam_from_grasp (4, 4), width_m)] of keypoints uv_px (5, 2) [px] whose
+    origin (tips' midpoint) lies depth_origin_m [m] from the camera (weak perspective at that depth)."""
+    n = pixel_rays(K, uv_px)[:, :2]  # normalised image coordinates (5, 2)
+    s = depth_origin_m
+    finger = ((n[3] - n[1]) + (n[4] - n[2])) / 2 * s / gripper.finger_length_m  # z's image-plane part
+    if (r := float(np.linalg.norm(finger))) > 1.0:
+        finger /= r  # drawn longer than a finger can look at this depth: taken as seen side-on
+    z_depth = float(np.sqrt(max(0.0, 1.0 - finger @ finger)))
+    h = _unit(n[4] - n[3])
+    if h is None:
+        return []
+    out = []
+    for sign in (1.0, -1.0):
+        z = np.array([*finger, sign * z_depth])
+        x = np.array([*h, 0.0]) if z_depth < 1e-6 else np.array([*h, -(h @ finger) / (sign * z_depth)])
+        if _unit(z) is None or _unit(x - (x @ z) * z) is None:
+            continue
+        R = _frame(_unit(x), _unit(z))
+        origin = np.array([*(n[3] + n[4]) / 2, 1.0]) * s
+        width = float(np.linalg.norm(n[4] - n[3]) * s / max(np.linalg.norm(R[:2, 0]), 1e-3))
+        out.append((make_T(R, origin), width))
+    return out
+
+
+def fit_grasp(uv_px: np.ndarray, K: np.ndarray, T0_cam_from_grasp: np.ndarray, width0_m: float,
+              gripper: Gripper) -> tuple[np.ndarray, float, float]:
+    """Least-squares refinement of a grasp to its 5 keypoints uv_px (5, 2) [px] at the guess's depth
+    (the depth is held: one view does not fix it). Returns (T_cam_from_grasp, width_m, rms_px)."""
+    from scipy.optimize import least_squares
+    from scipy.spatial.transform import Rotation
+
+    R0, o0 = T0_cam_from_grasp[:3, :3], T0_cam_from_grasp[:3, 3]
+
+    def pose(p: np.ndarray) -> tuple[np.ndarray, float]:
+        R = Rotation.from_rotvec(p[2:5]).as_matrix() @ R0
+        origin = np.array([o0[0] / o0[2] + p[0], o0[1] / o0[2] + p[1], 1.0]) * o0[2]
+        return make_T(R, origin), width0_m * float(np.exp(p[5]))
+
+    def residual(p: np.ndarray) -> np.ndarray:
+        T, w = pose(p)
+        return (project(transform_points(T, keypoints_grasp(w, gripper)), K) - uv_px).ravel()
+
+    res = least_squares(residual, np.zeros(6), method="lm", max_nfev=200)
+    T, w = pose(res.x)
+    return T, w, float(np.sqrt(np.mean(res.fun.reshape(5, 2) ** 2) * 2))
+
+
+def plausible(T_world_from_grasp: np.ndarray, gripper: Gripper) -> bool:
+    """Reachable from above the table: the finger bases above it and the approach not steeply upward."""
+    T = T_world_from_grasp
+    bases_z = T[2, 3] - gripper.finger_length_m * T[2, 2]
+    return bool(bases_z > 0.0 and T[2, 2] <= _MAX_UP)
 
 
 def lift_grasp(points_px: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_world_from_cam: np.ndarray,
-               gripper: Gripper) -> Grasp | None:
-    """A world Grasp from the 5 keypoints points_px (5, 2) [px] (SPEC order), or None when the center
-    has no depth or the points give no closing axis.
-
-    Both families keep the closing axis horizontal, so the tips lie at the grasp origin's height:
-    the tip rays met with that horizontal plane give the closing axis and the width.
-    """
+               gripper: Gripper, object_mask: np.ndarray | None = None) -> Grasp | None:
+    """A world Grasp from the 5 keypoints points_px (5, 2) [px] (SPEC order), or None when the tips'
+    midpoint has no depth, the points give no closing axis or no reachable pose fits them.
+    object_mask (H, W) bool, the grasped object's visible pixels, keeps an occluder's depth out."""
     pts = np.asarray(points_px, float)
     if pts.shape != (5, 2) or not np.all(np.isfinite(pts)):
         return None
-    z_seen = depth_at(depth_m, pts[0])
-    if z_seen is None:
+    seen = depth_at(depth_m, (pts[3] + pts[4]) / 2, object_mask)
+    if seen is None:
         return None
-    rays = pixel_rays(K, pts)  # (5, 3), z = 1
-    lb, rb, lt, rt = rays[1:] * z_seen
-    eye = T_world_from_cam[:3, 3]
-    surface_w = transform_points(T_world_from_cam, (rays[0] * z_seen)[None])[0]
-    tip_rays_w = transform_directions(T_world_from_cam, rays[3:5])
-    tips = _tips_at_height(tip_rays_w, eye, surface_w[2])
-    if tips is None or (x_w := _unit(tips[1] - tips[0])) is None:
+    fits = []  # (rms [px], T_world_from_grasp, width [m]) per reachable mirror solution
+    for k in range(2):
+        width = 0.0
+        for _ in range(_DEPTH_ITERS):
+            guesses = initial_grasps(pts, K, seen + width / 2, gripper)
+            if len(guesses) <= k:
+                break
+            T_cg, width, rms = fit_grasp(pts, K, *guesses[k], gripper)
+        else:
+            T_wg = T_world_from_cam @ T_cg
+            if plausible(T_wg, gripper):
+                fits.append((rms, T_wg, width))
+    if not fits:
         return None
-    z_w = snap_approach(x_w, (lt + rt) / 2 - (lb + rb) / 2, T_world_from_cam)
-    if z_w is None:
-        return None
-    origin_w = surface_w + z_w * gripper.finger_length_m / 2
-    tips = _tips_at_height(tip_rays_w, eye, origin_w[2])
-    if tips is None or (x_w := _unit(tips[1] - tips[0])) is None:
-        return None
-    z_w = _unit(z_w - (z_w @ x_w) * x_w)
-    width = float(np.linalg.norm(tips[1] - tips[0]))
-    R = np.stack([x_w, np.cross(z_w, x_w), z_w], axis=1)
-    half = x_w * width / 2
-    return Grasp(make_T(R, origin_w), min(width, gripper.max_width_m), 0.0, np.stack([origin_w - half, origin_w + half]))
+    best_rms = min(f[0] for f in fits)
+    _, T_wg, width = min((f for f in fits if f[0] <= best_rms + _TIE_PX), key=lambda f: f[1][2, 2])
+    x, o = T_wg[:3, 0], T_wg[:3, 3]
+    return Grasp(T_wg, min(width, gripper.max_width_m), 0.0, np.stack([o - x * width / 2, o + x * width / 2]))
 
 
-def lift_path(points_px: np.ndarray, K: np.ndarray, T_world_from_cam: np.ndarray, height_m: float = 0.20
-              ) -> np.ndarray | None:
-    """World path (N, 3) [m]: each pixel's ray (points_px (N, 2)) met with the plane z = height_m;
-    None when fewer than 2 points or a ray misses the plane (parallel, or behind the camera)."""
+def _rays_world(points_px: np.ndarray, K: np.ndarray, T_world_from_cam: np.ndarray) -> np.ndarray:
+    return transform_directions(T_world_from_cam, pixel_rays(K, points_px))
+
+
+def ray_height_over(origin: np.ndarray, ray: np.ndarray, xy: np.ndarray) -> float:
+    """World height [m] of the point of the ray origin + t·ray (3,), t > 0, nearest (in xy) the
+    vertical line through xy (2,)."""
+    d = ray[:2]
+    t = max(float((xy - origin[:2]) @ d / max(float(d @ d), 1e-12)), 0.0)
+    return float(origin[2] + t * ray[2])
+
+
+def lift_path(points_px: np.ndarray, K: np.ndarray, T_world_from_cam: np.ndarray, height_m: float = 0.20,
+              ends_xy: np.ndarray | None = None) -> np.ndarray | None:
+    """World path (N, 3) [m] of points_px (N, 2): with ends_xy (2, 2) [m] (centres of the object to move
+    and of its goal), the ends' heights are where their rays pass over those centres and the points
+    between are interpolated by image arc length; without, every ray meets the plane z = height_m.
+    None when fewer than 2 points or a ray misses its height (parallel, or behind the camera)."""
     pts = np.asarray(points_px, float)
     if pts.ndim != 2 or len(pts) < 2 or not np.all(np.isfinite(pts)):
         return None
     origin = T_world_from_cam[:3, 3]
-    d = transform_directions(T_world_from_cam, pixel_rays(K, pts))
+    d = _rays_world(pts, K, T_world_from_cam)
+    if ends_xy is None:
+        heights = np.full(len(pts), height_m)
+    else:
+        h0, h1 = (ray_height_over(origin, d[k], np.asarray(ends_xy[j], float)) for j, k in ((0, 0), (1, -1)))
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+        heights = h0 + (h1 - h0) * arc / arc[-1] if arc[-1] > 0 else np.full(len(pts), h0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = (height_m - origin[2]) / d[:, 2]
+        t = (heights - origin[2]) / d[:, 2]
     if not np.all(np.isfinite(t) & (t > 0)):
         return None
     return origin + t[:, None] * d
+

@@ -36,8 +36,9 @@ def posed_vertices(scene: SimScene, index: int) -> np.ndarray:
 
 
 def support_height_m(scene: SimScene, goal_xy: np.ndarray, skip: int) -> float:
-    """Top z [m] of whatever lies under goal_xy (2,) (objects other than `skip`, else the table at 0)."""
-    top = 0.0
+    """Top z [m] of whatever lies under goal_xy (2,) (objects other than `skip`, solid fixtures, else the
+    table at 0)."""
+    top = max([0.0] + [f.top_m for f in scene.fixtures if f.solid and f.contains_xy(goal_xy)])
     for i in range(len(scene.object_body_ids)):
         if i == skip:
             continue

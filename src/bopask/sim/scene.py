@@ -24,6 +24,25 @@ _HAND_MASS_KG = 0.73  # Franka Hand without fingers
 _WELD_SOLREF = "0.004 1"  # stiff: the hand tracks its target within a millimetre
 
 
+@dataclass(frozen=True)
+class Fixture:
+    """A static box of the scene (a shelf board, a basket wall, a marked area) in the world frame [m].
+    `solid` False: drawn only (a goal area), nothing collides with it."""
+
+    name: str
+    center_world: np.ndarray  # (3,)
+    half_size_m: np.ndarray  # (3,), axis-aligned
+    solid: bool = True
+    rgba: str = "0.7 0.7 0.7 1"
+
+    @property
+    def top_m(self) -> float:
+        return float(self.center_world[2] + self.half_size_m[2])
+
+    def contains_xy(self, xy: np.ndarray) -> bool:
+        return bool(np.all(np.abs(np.asarray(xy, float) - self.center_world[:2]) <= self.half_size_m[:2]))
+
+
 @dataclass
 class SimScene:
     """A compiled scene: `model`, `data` (mujoco), and the ids that the trials read."""
@@ -40,6 +59,7 @@ class SimScene:
     finger_qpos_adr: tuple[int, int]
     gripper: Gripper
     cfg: SimConfig
+    fixtures: tuple[Fixture, ...] = ()
 
 
 def _quat_wxyz(R: np.ndarray) -> np.ndarray:
@@ -87,8 +107,16 @@ def object_mass_kg(layout: Layout, index: int, cfg: SimConfig) -> float:
     return float(np.clip(cfg.density_kg_m3 * mesh_volume_m3(model.mesh), cfg.min_mass_kg, cfg.max_mass_kg))
 
 
-def scene_xml(layout: Layout, gripper: Gripper = FRANKA_HAND, cfg: SimConfig | None = None) -> tuple[str, list[float]]:
-    """MJCF text of the layout's scene and the object masses [kg] (Layout.objects order)."""
+def _fixture_xml(f: Fixture, friction: str) -> str:
+    contact = f'condim="4" friction="{friction}"' if f.solid else 'contype="0" conaffinity="0"'
+    return (f'<geom name="{f.name}" type="box" size="{_fmt(f.half_size_m)}" pos="{_fmt(f.center_world)}" '
+            f'{contact} rgba="{f.rgba}"/>')
+
+
+def scene_xml(layout: Layout, gripper: Gripper = FRANKA_HAND, cfg: SimConfig | None = None,
+              fixtures: tuple[Fixture, ...] = ()) -> tuple[str, list[float]]:
+    """MJCF text of the layout's scene (with static `fixtures`) and the object masses [kg]
+    (Layout.objects order)."""
     cfg = cfg or SimConfig()
     fr = f"{cfg.friction} {cfg.torsional_friction_m} 0.0001"
     assets, bodies, masses = [], [], []
@@ -111,14 +139,18 @@ def scene_xml(layout: Layout, gripper: Gripper = FRANKA_HAND, cfg: SimConfig | N
                       f'<freejoint/>{"".join(geoms)}</body>')
         v = obj.vertices_world()
         lo, hi = np.minimum(lo, v.min(0)), np.maximum(hi, v.max(0))
-    center = (lo + hi) / 2 if len(layout.objects) else np.zeros(3)
-    half = np.maximum((hi - lo)[:2] / 2 + 0.5, 0.5) if len(layout.objects) else np.array([1.0, 1.0])
+    for f in fixtures:
+        lo, hi = np.minimum(lo, f.center_world - f.half_size_m), np.maximum(hi, f.center_world + f.half_size_m)
+    some = bool(len(layout.objects) or fixtures)
+    center = (lo + hi) / 2 if some else np.zeros(3)
+    half = np.maximum((hi - lo)[:2] / 2 + 0.5, 0.5) if some else np.array([1.0, 1.0])
     table = (f'<geom name="table" type="box" size="{half[0]:.4g} {half[1]:.4g} 0.02" '
              f'pos="{center[0]:.4g} {center[1]:.4g} -0.02" condim="4" friction="{fr}" rgba="0.6 0.45 0.3 1"/>')
     xml = (f'<mujoco model="{layout.key}"><compiler angle="radian" autolimits="true"/>'
            f'<option timestep="{cfg.timestep_s}" cone="elliptic" impratio="10" integrator="implicitfast"/>'
            f'<asset>{"".join(assets)}</asset>'
-           f'<worldbody><light pos="0 0 3" dir="0 0 -1"/>{table}{"".join(bodies)}{_hand_xml(gripper, cfg)}</worldbody>'
+           f'<worldbody><light pos="0 0 3" dir="0 0 -1"/>{table}{"".join(_fixture_xml(f, fr) for f in fixtures)}'
+           f'{"".join(bodies)}{_hand_xml(gripper, cfg)}</worldbody>'
            f'<contact><exclude body1="finger_left" body2="finger_right"/></contact>'
            f'<equality><weld body1="hand_target" body2="hand" relpose="0 0 0 1 0 0 0" solref="{_WELD_SOLREF}"/>'
            f'</equality>'
@@ -126,12 +158,13 @@ def scene_xml(layout: Layout, gripper: Gripper = FRANKA_HAND, cfg: SimConfig | N
     return xml, masses
 
 
-def build_scene(layout: Layout, gripper: Gripper = FRANKA_HAND, cfg: SimConfig | None = None) -> SimScene:
+def build_scene(layout: Layout, gripper: Gripper = FRANKA_HAND, cfg: SimConfig | None = None,
+                fixtures: tuple[Fixture, ...] = ()) -> SimScene:
     """Compile the layout's scene (see `scene_xml`)."""
     import mujoco
 
     cfg = cfg or SimConfig()
-    xml, masses = scene_xml(layout, gripper, cfg)
+    xml, masses = scene_xml(layout, gripper, cfg, fixtures)
     model = mujoco.MjModel.from_xml_string(xml)
     data = mujoco.MjData(model)
     B, G, J = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_JOINT
@@ -141,4 +174,4 @@ def build_scene(layout: Layout, gripper: Gripper = FRANKA_HAND, cfg: SimConfig |
     target = int(model.body_mocapid[mujoco.mj_name2id(model, B, "hand_target")])
     hand_joint = mujoco.mj_name2id(model, J, "hand")
     return SimScene(layout, model, data, bodies, masses, fingers, target, int(model.jnt_qposadr[hand_joint]),
-                    int(model.jnt_dofadr[hand_joint]), qadr, gripper, cfg)
+                    int(model.jnt_dofadr[hand_joint]), qadr, gripper, cfg, tuple(fixtures))
