@@ -24,10 +24,10 @@ class DemoConfig:
 
 
 def demo(cfg: DemoConfig) -> dict[str, Path]:
-    """synth → generate → oracle and noisy-oracle baselines scored → report. Returns the paths written."""
+    """synth → generate → a noisy-oracle baseline → report (scored by the caller). Returns the paths written."""
+    from bopask.commands.baseline import BaselineConfig, baseline
     from bopask.qa.config import GenerateConfig
     from bopask.qa.generate import generate
-    from bopask.commands.baseline import BaselineConfig, baseline
     from bopask.synth import SynthConfig, synth
     from bopask.viz.report import ReportConfig, write_report
 

@@ -8,14 +8,17 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import typer
 
 from bopask.app import app, emit_json
 from bopask.errors import InputError
-from bopask.plan.api import Backend, PlanConfig
-from bopask.scene import Layout
+
+if TYPE_CHECKING:  # keep `bopask --help` fast: the planner pulls scipy and trimesh
+    from bopask.plan.api import Backend
+    from bopask.scene import Layout
 
 
 @dataclass(frozen=True)
@@ -93,6 +96,8 @@ def plan_command(cfg: PlanCommandConfig) -> dict:
     j = _object_index(layout, cfg.to_id, cfg.to_gt, "to", cfg.target)
     if i == j:
         raise InputError("--from and --to name the same object", cfg.target)
+    from bopask.plan.api import PlanConfig
+
     path = plan_path(layout, i, j, PlanConfig(clearance_m=cfg.clearance_m, backend=cfg.backend), cfg.seed)
     view = layout.views[0]
     out: dict = {"T_world_from_cam": np.asarray(view.T_world_from_cam).tolist()}
