@@ -36,7 +36,8 @@ def test_synth_static_scene_is_one_layout_registered_like_the_truth(synth_root):
         # The fused cloud's table lies at z = 0: its densest height band is within 5 mm of it.
         z = lay.scene_points_world[:, 2]
         hist, edges = np.histogram(z, bins=np.arange(-0.05, 0.3, 0.005))
-        assert abs(edges[np.argmax(hist)]) <= 0.005
+        k = np.argmax(hist)
+        assert abs((edges[k] + edges[k + 1]) / 2) <= 0.005  # the densest band's centre
         # Objects rest on the table.
         for o in lay.objects:
             assert abs(o.aabb_world()[0][2]) < 0.01
