@@ -8,9 +8,10 @@ STAMP := $(VENV)/.installed
 .PHONY: setup demo test lint bench clean system-deps
 
 system-deps:
-	@# Open3D needs libusb and OpenMP; the report tests need Chromium. Debian packages, installed when missing.
+	@# Open3D needs libusb and OpenMP; the report tests need Chromium; KOMO (robotic) needs LAPACK and GL.
+	@# Debian packages, installed when missing.
 	@missing=""; \
-	for p in libusb-1.0-0 libgomp1 chromium; do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	for p in libusb-1.0-0 libgomp1 chromium liblapack3 libgl1 libglu1-mesa; do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	if [ -n "$$missing" ]; then \
 	  echo "installing system packages:$$missing"; \
 	  SUDO=""; [ "$$(id -u)" = 0 ] || SUDO=sudo; \

@@ -98,3 +98,70 @@ def test_all_types_on_the_depth_frame_and_skips_reported(lmo_root: Path, tmp_pat
     bad = subprocess.run([sys.executable, "-m", "bopask.cli", "generate", str(lmo_root), "--scenes", "7",
                           "--out", str(tmp_path / "x")], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "scene 7" in bad.stderr and bad.stderr.count("\n") == 1
+
+
+def test_invisible_instances_never_asked_and_pose_rule(lmo_out: Path, lmo_root: Path) -> None:
+    """No record names an instance with bbox_obj = [-1, ...] or visib_fract < 0.3 (BOP's scene_gt_info);
+    a pose is asked exactly when its 8 box corners all project inside the image (all 8 objects fit
+    max_pose, so every eligible instance is asked)."""
+    d = lmo_root / "test" / "000002"
+    info = json.loads((d / "scene_gt_info.json").read_text())
+    gt = json.loads((d / "scene_gt.json").read_text())
+    cam = json.loads((d / "scene_camera.json").read_text())
+    mi = json.loads((lmo_root / "models" / "models_info.json").read_text())
+    hidden = {(int(im), k) for im, rows in info.items() for k, g in enumerate(rows)
+              if g["bbox_obj"][2] < 0 or g["visib_fract"] < 0.3}
+    assert (258, 3) in hidden  # 2.7% visible in this sample (no out-of-frame instance among its 12 frames)
+    for t in ("pose", "spatial", "depth"):
+        for r in recs(lmo_out, t):
+            tg = r["target"]
+            for inst in ([tg] if t == "pose" else [tg["a"], tg["b"]]):
+                assert (r["im_id"], inst["gt_idx"]) not in hidden, r["id"]
+    asked = {(r["im_id"], r["target"]["gt_idx"]) for r in recs(lmo_out, "pose")}
+    for r in recs(lmo_out, "pose"):
+        assert np.all((np.array(r["target"]["corners_2d"]) >= 0) & (np.array(r["target"]["corners_2d"]) <= [640, 480]))
+    for im in FRAMES:
+        K = np.reshape(cam[str(im)]["cam_K"], (3, 3))
+        for k, g in enumerate(gt[str(im)]):
+            if (im, k) in hidden:
+                continue
+            m = mi[str(g["obj_id"])]
+            lo = np.array([m["min_x"], m["min_y"], m["min_z"]])
+            c = lo + np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)]) * [m["size_x"], m["size_y"], m["size_z"]]
+            p = c @ np.reshape(g["cam_R_m2c"], (3, 3)).T + g["cam_t_m2c"]
+            uv = p[:, :2] / p[:, 2:] * K[[0, 1], [0, 1]] + K[:2, 2]
+            margin = np.min(np.r_[uv.ravel(), 640 - uv[:, 0], 480 - uv[:, 1]])
+            if margin > 3:  # clearly inside (the symmetric egg box and glue are relabelled, not moved)
+                assert (im, k) in asked, (im, k, g["obj_id"])
+            elif margin < -3:
+                assert (im, k) not in asked, (im, k, g["obj_id"])
+
+
+def test_visibility_rendered_when_scene_gt_info_is_absent(lmo_root: Path, tmp_path: Path) -> None:
+    """Without scene_gt_info.json (and without masks, as here) visib_fract comes from rendered masks of the
+    annotated objects: it agrees with BOP's (or exceeds it where an unannotated object occludes), and a barely visible instance is not asked about."""
+    from bopask.io.bop import BopDataset
+    from bopask.qa.facts import view_facts
+    from bopask.relations.spatial import RelationConfig
+    from bopask.world.layouts import scene_layouts
+
+    root = tmp_path / "lmo"
+    (root / "test" / "000002").mkdir(parents=True)
+    (root / "models").symlink_to(lmo_root / "models")
+    for name in ("scene_camera.json", "scene_gt.json", "rgb", "depth"):
+        (root / "test" / "000002" / name).symlink_to(lmo_root / "test" / "000002" / name)
+    info = json.loads((lmo_root / "test" / "000002" / "scene_gt_info.json").read_text())
+    ds = BopDataset(root)
+    frames = [3, 58, 258, 982]
+    diffs = []
+    for lay in scene_layouts(ds, "test", 2, GenerateConfig().layout_config(), frames=frames):
+        for view in lay.views:
+            f = view_facts(lay, view, ds.models, RelationConfig())
+            truth = np.array([info[str(view.im_id)][int(g)]["visib_fract"] for g in f.gt_idx])
+            diffs += list(f.visib - truth)
+            out_of_frame = np.array([info[str(view.im_id)][int(g)]["bbox_obj"][2] < 0 for g in f.gt_idx])
+            assert np.all(f.visib[out_of_frame] == 0) and not np.any(f.askable[out_of_frame])
+            assert not np.any(f.askable & (truth < 0.1))
+    diffs = np.array(diffs)
+    # Rendering sees only the annotated objects: it misses occluders BOP's depth test sees (never the reverse).
+    assert len(diffs) >= 20 and np.median(np.abs(diffs)) < 0.05 and diffs.min() > -0.05, np.round(diffs, 2)

@@ -13,7 +13,7 @@ import pytest
 from bopask.qa.config import GenerateConfig
 from bopask.qa.generate import generate
 
-TYPES_SEEN = ("pose", "grasp", "trajectory", "spatial", "depth")
+TYPES_SEEN = ("pose", "grasp", "trajectory", "rearrangement", "spatial", "depth")
 
 
 @pytest.fixture(scope="module")
@@ -60,9 +60,21 @@ def test_types_schema_and_manifest(out_a: Path, schema_path: Path) -> None:
         assert "../" not in r["image"]
 
 
+def _kabsch(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """T (4, 4) with dst ≈ T · src for corresponding points (N, 3)."""
+    cs, cd = src.mean(0), dst.mean(0)
+    U, _, Vt = np.linalg.svd((src - cs).T @ (dst - cd))
+    R = Vt.T @ np.diag([1, 1, np.sign(np.linalg.det(Vt.T @ U.T))]) @ U.T
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, cd - R @ cs
+    return T
+
+
 def test_pose_corners_are_projected_model_boxes(out_a: Path, synth_root: Path) -> None:
+    """Corners are the model box under the GT pose, or, for a symmetric model, under a pose that differs
+    from the GT by one of its models_info symmetries and lines up at least as well with the camera."""
     info = json.loads((synth_root / "models" / "models_info.json").read_text())
-    n = 0
+    n = n_sym = 0
     for r in records(out_a):
         if r["type"] != "pose":
             continue
@@ -75,13 +87,30 @@ def test_pose_corners_are_projected_model_boxes(out_a: Path, synth_root: Path) -
         hi = lo + [mi["size_x"], mi["size_y"], mi["size_z"]]
         corners_mm = np.array([[x, y, z] for z in (lo[2], hi[2]) for x, y in
                                [(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1])]])
-        p_cam = corners_mm @ np.reshape(g["cam_R_m2c"], (3, 3)).T + g["cam_t_m2c"]
-        assert np.allclose(r["target"]["corners_cam"], p_cam / 1000, atol=1e-5)
-        assert np.allclose(r["target"]["corners_2d"], proj(K, p_cam), atol=1e-2)
+        T_gt = T_from(g["cam_R_m2c"], g["cam_t_m2c"])
+        got = np.array(r["target"]["corners_cam"])
+        D = np.linalg.inv(T_gt) @ _kabsch(corners_mm / 1000, got)  # model-frame transform GT → asked pose
+        assert np.allclose(got, (corners_mm / 1000) @ (T_gt @ D)[:3, :3].T + (T_gt @ D)[:3, 3], atol=1e-5)
+        syms = [np.eye(4)]
+        for x in mi.get("symmetries_discrete", []):
+            S = np.reshape(np.asarray(x, float), (4, 4)).copy()
+            S[:3, 3] /= 1000
+            syms.append(S)
+        conts = mi.get("symmetries_continuous", [])
+
+        def is_turn(E: np.ndarray, c: dict) -> bool:
+            ax, o = np.asarray(c["axis"], float), np.asarray(c["offset"], float) / 1000
+            return np.allclose(E[:3, :3] @ ax, ax, atol=1e-6) and np.allclose(E[:3, 3], o - E[:3, :3] @ o, atol=1e-6)
+
+        ok = any(np.allclose(D, S, atol=1e-6) or any(is_turn(np.linalg.inv(S) @ D, c) for c in conts) for S in syms)
+        assert ok, (r["id"], "the asked pose is not a symmetry of the GT pose")
+        n_sym += not np.allclose(D, np.eye(4), atol=1e-6)
+        assert np.trace((T_gt @ D)[:3, :3]) >= np.trace(T_gt[:3, :3]) - 1e-9
+        assert np.allclose(r["target"]["corners_2d"], proj(K, got), atol=1e-2)
         assert r["answer"] == '{"bbox": [' + ", ".join(
             f"[{int(np.rint(u))}, {int(np.rint(v))}]" for u, v in r["target"]["corners_2d"]) + "]}"
         n += 1
-    assert n >= 6
+    assert n >= 6 and n_sym >= 1
 
 
 def test_grasp_points_and_paths_are_projections(out_a: Path, synth_root: Path) -> None:
@@ -162,6 +191,37 @@ def test_same_seed_same_bytes(out_a: Path, synth_root: Path, tmp_path: Path) -> 
     assert (tmp_path / "c" / "qa" / "pose.jsonl").read_bytes() != (out_a / "qa" / "pose.jsonl").read_bytes()
 
 
+def test_rearrangement_blockers_are_the_neighbours_its_grasps_hit(out_a: Path, synth_root: Path) -> None:
+    """Every grasp candidate of the target collides, the blockers are exactly the objects they collide
+    with (`colliding_objects`), and each blocker's mask is BOP's mask_visib file of the frame."""
+    from PIL import Image
+    from pycocotools import mask as cocomask
+
+    from bopask.grasp.api import colliding_objects, grasp_candidates
+    from bopask.io.bop import BopDataset
+    from bopask.world.layouts import scene_layouts
+
+    rear = [r for r in records(out_a) if r["type"] == "rearrangement"]
+    assert len(rear) >= 3 and {r["scene_id"] for r in rear} == {1}  # scene 1 is the cluttered one
+    ds = BopDataset(synth_root)
+    layouts = {s: scene_layouts(ds, "test", s, GenerateConfig().layout_config()) for s in {r["scene_id"] for r in rear}}
+    for r in rear:
+        lay = next(la for la in layouts[r["scene_id"]] if r["im_id"] in {v.im_id for v in la.views})
+        view = next(v for v in lay.views if v.im_id == r["im_id"])
+        index_of = {g: i for i, g in view.gt_idx_of.items()}
+        i = index_of[r["target"]["gt_idx"]]
+        hits = [set(colliding_objects(lay, i, g)) for g in grasp_candidates(lay, i)]
+        assert hits and all(hits), "a target that needs clearing has no free grasp"
+        assert [b["gt_idx"] for b in r["target"]["blockers"]] == sorted(view.gt_idx_of[j] for j in set().union(*hits))
+        d = synth_root / "test" / f"{r['scene_id']:06d}" / "mask_visib"
+        for b in r["target"]["blockers"]:
+            truth = np.asarray(Image.open(d / f"{r['im_id']:06d}_{b['gt_idx']:06d}.png")) > 0
+            rle = {"size": b["mask_rle"]["size"], "counts": b["mask_rle"]["counts"].encode()}
+            assert np.array_equal(cocomask.decode(rle) > 0, truth)
+            u, v = b["point_2d"]
+            assert truth[int(v), int(u)]
+
+
 def test_normalized_coords(synth_root: Path, tmp_path: Path) -> None:
     generate(GenerateConfig(root=synth_root, out=tmp_path / "n", coords="normalized", progress=False,
                             types=("pose",), scenes=(0,), frames=(0,)))
@@ -170,3 +230,28 @@ def test_normalized_coords(synth_root: Path, tmp_path: Path) -> None:
     first = json.loads(r["answer"])["bbox"][0]
     u, v = r["target"]["corners_2d"][0]
     assert first == [round(u / r["image_size"][0], 3), round(v / r["image_size"][1], 3)]
+
+
+def test_multi_sensor_tree_end_to_end(synth_root: Path, tmp_path: Path, schema_path: Path) -> None:
+    """A BOP multi-sensor scene (scene_camera_cam1.json, rgb_cam1/, ...): ids and image paths carry the
+    sensor like `Frame.key` (test_cam1), records say "sensor", and each image is the sensor's own file."""
+    import shutil
+
+    root = tmp_path / "ms"
+    shutil.copytree(synth_root / "models", root / "models")
+    src, dst = synth_root / "test" / "000000", root / "test" / "000000"
+    dst.mkdir(parents=True)
+    for stem in ("scene_camera", "scene_gt", "scene_gt_info"):
+        shutil.copy(src / f"{stem}.json", dst / f"{stem}_cam1.json")
+    for stem in ("rgb", "depth", "mask", "mask_visib"):
+        shutil.copytree(src / stem, dst / f"{stem}_cam1")
+    out = tmp_path / "o"
+    generate(GenerateConfig(root=root, out=out, progress=False, types=("pose", "spatial"), frames=(0, 1)))
+    rs = records(out)
+    validator = jsonschema.Draft202012Validator(json.loads(schema_path.read_text()))
+    assert rs and {r["im_id"] for r in rs} == {0, 1}
+    for r in rs:
+        validator.validate(r)
+        assert r["id"].startswith(f"ms/test_cam1/000000/{r['im_id']:06d}/") and r["split"] == "test"
+        assert r["sensor"] == "cam1" and r["image"] == f"images/ms/test_cam1/000000/{r['im_id']:06d}.png"
+        assert (out / r["image"]).read_bytes() == (dst / "rgb_cam1" / f"{r['im_id']:06d}.png").read_bytes()

@@ -30,7 +30,7 @@ def test_reader_sees_the_sample(lmo_root: Path) -> None:
     depth = fr.depth_m()
     assert depth.dtype == np.float32 and 0.3 < np.median(depth[depth > 0]) < 1.5  # metres
     for _, _, inst in lmo_instances(lmo_root):
-        assert is_rotation(inst.T_cam_from_model[:3, :3], tol=1e-9)
+        assert is_rotation(inst.T_cam_from_model[:3, :3], tol=0.01)  # as stored: LM-O drifts by 0.5%
         assert 0.3 < inst.T_cam_from_model[2, 3] < 1.6  # mm → m
 
 

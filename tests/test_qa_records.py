@@ -17,7 +17,7 @@ from bopask.geometry import transform_points
 from bopask.qa.config import GenerateConfig
 from bopask.qa.records import layout_records
 from bopask.render import render_scene
-from test_relations import cluttered_layout
+from helpers_qa import cluttered_layout
 
 
 def test_rearrangement_record_of_a_boxed_in_target(schema_path: Path) -> None:
@@ -37,7 +37,7 @@ def test_rearrangement_record_of_a_boxed_in_target(schema_path: Path) -> None:
     rearr = [r for r in recs if r["type"] == "rearrangement"]
     assert [r["target"]["obj_id"] for r in rearr] == [1], "only the boxed-in target needs clearing"
     t = rearr[0]["target"]
-    assert t["blockers"] and {b["obj_id"] for b in t["blockers"]} <= set(range(2, 10))
+    assert t["blockers"] and {b["obj_id"] for b in t["blockers"]} == {2, 3, 4, 5}
     for b in t["blockers"]:
         mask = cocomask.decode({"size": b["mask_rle"]["size"], "counts": b["mask_rle"]["counts"].encode()}) > 0
         assert np.array_equal(mask, lay.meta["instance_mask"] == b["obj_id"])

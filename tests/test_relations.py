@@ -3,28 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
-import trimesh
 
-from bopask.geometry import make_T
-from bopask.io.models import ModelInfo, ObjectModel
 from bopask.relations.depth import depth_matrix
 from bopask.relations.instances import instance_qualifiers
 from bopask.relations.spatial import RelationConfig, spatial_matrix, table_axes
-from bopask.scene import Layout, SceneObject, View
+from helpers_qa import K, camera_looking_at, cluttered_layout
 
-K = np.array([[500.0, 0, 320], [0, 500.0, 240], [0, 0, 1]])
 CFG = RelationConfig()
-
-
-def camera_looking_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """T_world_from_cam (OpenCV axes) for a camera at eye looking at target, world z up."""
-    z = (target - eye) / np.linalg.norm(target - eye)
-    x = np.cross(z, [0.0, 0.0, 1.0])
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    return make_T(np.stack([x, y, z], axis=1), eye)
-
-
 T_WC = camera_looking_at(np.array([0.0, -0.8, 0.6]), np.array([0.0, 0.0, 0.0]))
 
 
@@ -67,27 +52,6 @@ def test_instance_qualifiers() -> None:
     assert q[3] is None and q[4] is None  # twins closer than the margins: cannot be told apart
 
 
-def _box_model(obj_id: int, size: tuple[float, float, float]) -> ObjectModel:
-    m = trimesh.creation.box(extents=size)
-    m = m.subdivide().subdivide()
-    v = np.asarray(m.vertices) + [0, 0, size[2] / 2]
-    info = ModelInfo(obj_id, float(np.linalg.norm(size)), v.min(0), v.max(0) - v.min(0))
-    return ObjectModel(obj_id, v, np.asarray(m.faces), info)
-
-
-def cluttered_layout() -> Layout:
-    """A 4 cm target boxed in by eight tall 6 cm boxes 5 mm away, and one object far off on its own."""
-    objs = [SceneObject(1, 0, make_T(np.eye(3), [0, 0, 0]), _box_model(1, (0.04, 0.04, 0.08)))]
-    pitch = 0.02 + 0.005 + 0.03
-    for k, (dx, dy) in enumerate([(a, b) for a in (-1, 0, 1) for b in (-1, 0, 1) if (a, b) != (0, 0)]):
-        objs.append(SceneObject(2 + k, 0, make_T(np.eye(3), [dx * pitch, dy * pitch, 0]),
-                                _box_model(2 + k, (0.06, 0.06, 0.14))))
-    objs.append(SceneObject(20, 0, make_T(np.eye(3), [0.4, 0.3, 0]), _box_model(20, (0.05, 0.05, 0.08))))
-    view = View(0, K, 640, 480, camera_looking_at(np.array([0.1, -0.7, 0.7]), np.array([0.1, 0.1, 0.0])),
-                {i: 0 for i in range(len(objs))})
-    return Layout("test/cluttered", objs, [view])
-
-
 def test_blockers_of_a_boxed_in_target_and_of_a_free_object() -> None:
     from bopask.grasp.api import colliding_objects, grasp_candidates
     from bopask.relations.blockers import blockers_of
@@ -95,12 +59,12 @@ def test_blockers_of_a_boxed_in_target_and_of_a_free_object() -> None:
     lay = cluttered_layout()
     bl = blockers_of(lay, 0)
     assert bl, "a target boxed in 5 mm from its neighbours must need clearing"
-    assert set(bl) <= set(range(1, 9))
+    assert set(bl) == {1, 2, 3, 4}  # the four neighbours
     hit = set()
     for g in grasp_candidates(lay, 0):
         h = colliding_objects(lay, 0, g)
         assert h, "every candidate of a target that needs clearing collides"
         hit |= set(h)
     assert hit == set(bl)
-    assert blockers_of(lay, 9) is None  # alone on the table: nothing to clear
+    assert blockers_of(lay, 5) is None  # alone on the table: nothing to clear
 

@@ -24,7 +24,13 @@ from bopask.render import render_instance
 from bopask.synth import SynthConfig, synth
 from bopask.synth.catalogue import CATALOGUE
 from bopask.synth.meshes import make_model
-from bopask.synth.placement import choose_objects, place_objects
+from bopask.synth.placement import (
+    CLUTTER_GAP_M,
+    CLUTTER_STEP_M,
+    choose_objects,
+    place_cluttered,
+    place_objects,
+)
 
 BOPASK = str(REPO / ".venv" / "bin" / "bopask")
 
@@ -256,3 +262,57 @@ def test_rerun_replaces_its_own_tree_only(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="not empty"):
         synth(SynthConfig(out=tmp_path / "mine", **kw))
     assert (tmp_path / "mine" / "notes.txt").read_text() == "keep"
+
+
+def _boundary(hull_xy: np.ndarray, step_m: float = 0.0002) -> np.ndarray:
+    """Points every step_m along a closed polygon's edges."""
+    out = []
+    for a, b in zip(hull_xy, np.roll(hull_xy, -1, axis=0), strict=True):
+        n = max(2, int(np.ceil(np.linalg.norm(b - a) / step_m)))
+        out.append(a + np.linspace(0, 1, n, endpoint=False)[:, None] * (b - a))
+    return np.vstack(out)
+
+
+def test_cluttered_placement_is_tight_and_never_overlaps() -> None:
+    """Footprints (convex hulls of the posed meshes, measured here, not the placer's) 5–15 mm from their
+    nearest neighbour, never overlapping, the middle object hemmed in on every side."""
+    from scipy.spatial import cKDTree
+
+    models = {i + 1: make_model(i + 1, it) for i, it in enumerate(CATALOGUE)}
+    lo, hi = CLUTTER_GAP_M
+    for seed in range(12):
+        rng = np.random.default_rng(seed)
+        ids = choose_objects(rng, len(models), 6)
+        places = place_cluttered(rng, models, ids)
+        assert [p.obj_id for p in places] == ids
+        hulls = []
+        for p in places:
+            v = transform_points(p.T_world_from_model, models[p.obj_id].vertices_m)
+            assert abs(v[:, 2].min()) < 1e-9 and np.all(np.abs(v[:, :2]) < [0.55, 0.35])
+            hulls.append(v[ConvexHull(v[:, :2]).vertices, :2])
+        gaps = np.full((6, 6), np.inf)
+        for i in range(6):
+            for j in range(i + 1, 6):
+                inside = Polygon(hulls[j]).contains_points(hulls[i]).any() or Polygon(hulls[i]).contains_points(
+                    hulls[j]).any()
+                assert not inside, (seed, i, j)
+                gaps[i, j] = gaps[j, i] = cKDTree(_boundary(hulls[i])).query(_boundary(hulls[j]))[0].min()
+        nearest = gaps.min(1)
+        assert np.all(nearest >= lo - 5e-4) and np.all(nearest <= hi + CLUTTER_STEP_M + 1e-3), (seed, nearest)
+        # The middle object (the one nearest the others' centroid) has neighbours on every side.
+        c = np.array([h.mean(0) for h in hulls])
+        mid = int(np.argmin([np.linalg.norm(np.delete(c, k, 0).mean(0) - c[k]) for k in range(6)]))
+        ang = np.sort(np.arctan2(*(np.delete(c, mid, 0) - c[mid]).T[::-1]))
+        assert np.max(np.diff(np.r_[ang, ang[0] + 2 * np.pi])) < np.deg2rad(150), (seed, np.degrees(ang))
+
+
+def test_clutter_fraction_and_loose_scenes_unchanged(tmp_path: Path) -> None:
+    kw = dict(scenes=2, frames=1, objects=6, seed=4, width=96, height=72)
+    loose = tree_hashes(synth(SynthConfig(out=tmp_path / "loose", clutter=0.0, **kw)))
+    half = tree_hashes(synth(SynthConfig(out=tmp_path / "half", **kw)))  # default 0.5: scene 1 cluttered
+    assert all(loose[k] == half[k] for k in loose if k.startswith("test/000000/"))
+    assert loose["test/000001/scene_gt.json"] != half["test/000001/scene_gt.json"]
+    cfg = SynthConfig(out=tmp_path, clutter=0.25)
+    assert [cfg.is_cluttered(s) for s in range(8)] == [False, False, False, True] * 2
+    with pytest.raises(InputError, match="--clutter"):
+        synth(SynthConfig(out=tmp_path / "bad", clutter=1.5))

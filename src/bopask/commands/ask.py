@@ -27,6 +27,8 @@ def ask(capture: Path = typer.Argument(..., help="capture folder (camera.json, r
 
     if coords not in ("pixel", "normalized"):
         raise InputError(f"--coords must be pixel or normalized, got {coords!r}")
+    if out is not None and out.exists() and not out.is_dir():
+        raise InputError("output exists and is not a folder", out)
     qa = GenerateConfig(root=capture, out=out or Path("."), seed=seed, coords=coords,  # type: ignore[arg-type]
                         dataset_name="capture", descriptions=descriptions, progress=False)
     recs = run(AskConfig(capture, out, qa))

@@ -7,6 +7,29 @@ from pathlib import Path
 import typer
 
 from bopask.app import app, emit_json
+from bopask.errors import InputError
+
+# Record keys every export format reads.
+_RECORD_KEYS = ("id", "dataset", "split", "scene_id", "image", "image_size", "type", "question", "answer", "target")
+
+
+def check_dataset(out: Path) -> None:
+    """Raise InputError naming the file when OUT's manifest or records are not whole enough to export
+    (a manifest that is not an object with a config, a record lacking a key, a missing image)."""
+    from bopask.io.images import read_json
+    from bopask.score.records import iter_records
+
+    mpath = out / "manifest.json"
+    if mpath.is_file():
+        m = read_json(mpath)
+        if not isinstance(m, dict) or not isinstance(m.get("config"), dict):
+            raise InputError("not a manifest written by `bopask generate` (needs a config object)", mpath)
+    for rec in iter_records(out):
+        lacks = [k for k in _RECORD_KEYS if k not in rec]
+        if lacks:
+            raise InputError(f"record {rec['id']!r} lacks {', '.join(lacks)}", out / "qa" / f"{rec['type']}.jsonl")
+        if not (out / str(rec["image"])).is_file():
+            raise InputError(f"image of record {rec['id']!r} not found", out / str(rec["image"]))
 
 
 @app.command()
@@ -23,6 +46,7 @@ def export(out: Path = typer.Argument(..., help="folder written by `bopask gener
     from bopask.export.export import ExportConfig
     from bopask.export.export import export as run
 
+    check_dataset(out)
     info = run(ExportConfig(out, format, coords or None, style, val_fraction, seed, dest))  # type: ignore[arg-type]
     if json:
         emit_json(info)

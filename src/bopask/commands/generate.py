@@ -37,6 +37,9 @@ def generate(root: Path = typer.Argument(..., help="BOP dataset root (models/ an
              types: str = typer.Option("", "--types", help="comma-separated subset of the six types"),
              llm_url: str = typer.Option("", "--llm-url", help="OpenAI-compatible API base for paraphrasing"),
              llm_model: str = typer.Option("gpt-4o-mini", "--llm-model"),
+             llm_cache: Path = typer.Option(None, "--llm-cache",
+                                            help="folder of cached paraphrases, shareable between runs "
+                                                 "(default OUT/llm_cache)"),
              no_progress: bool = typer.Option(False, "--no-progress"),
              workers: int = typer.Option(1, "--workers", help="worker processes (local) or CPUs (ray)"),
              engine: str = typer.Option("local", "--engine", help="local | ray"),
@@ -58,12 +61,14 @@ def generate(root: Path = typer.Argument(..., help="BOP dataset root (models/ an
     bad = [t for t in wanted if t not in QA_TYPES]
     if bad:
         raise InputError(f"--types: unknown {bad}; choose from {', '.join(QA_TYPES)}")
+    if llm_cache is not None and llm_cache.exists() and not llm_cache.is_dir():
+        raise InputError("--llm-cache must be a folder", llm_cache)
     if descriptions is not None and not descriptions.is_file():
         raise InputError("descriptions file not found", descriptions)
     cfg = GenerateConfig(root=root, split=split, out=out, scenes=parse_ids(scenes, "scenes"),
                          frames=parse_ids(frames, "frames"), seed=seed, coords=coords,  # type: ignore[arg-type]
                          dataset_name=dataset_name or None, descriptions=descriptions, types=wanted,
-                         llm_url=llm_url or None, llm_model=llm_model, progress=not no_progress,
+                         llm_url=llm_url or None, llm_model=llm_model, llm_cache=llm_cache, progress=not no_progress,
                          engine=engine, workers=workers, address=address or None,  # type: ignore[arg-type]
                          overwrite=overwrite)
     m = run(cfg)

@@ -7,6 +7,7 @@ from pathlib import Path
 import typer
 
 from bopask.app import app, emit_json
+from bopask.errors import InputError
 
 
 @app.command()
@@ -18,8 +19,11 @@ def report(out: Path = typer.Argument(..., help="dataset folder written by `bopa
            seed: int = typer.Option(0, "--seed", help="seed of the gallery's sample"),
            json: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
     """Write OUT/report/index.html: statistics with plots, a filterable gallery of overlays, and scores."""
+    from bopask.io.images import read_json
     from bopask.viz.report import ReportConfig, write_report
 
+    if (out / "manifest.json").is_file() and not isinstance(read_json(out / "manifest.json"), dict):
+        raise InputError("not a manifest written by `bopask generate` (must be a JSON object)", out / "manifest.json")
     cfg = ReportConfig(out=out, predictions=predictions, per_type=per_type, worst=worst, seed=seed, coords=coords)
     index = write_report(cfg)
     if json:

@@ -23,6 +23,7 @@ class SimulateGraspsConfig:
     max_objects: int | None = None  # stop after this many objects (whole layouts are kept)
     seed: int = 0  # the baseline's random candidates
     json: bool = False
+    arm: str = "none"  # none: floating hand; mink: a Panda arm driven by IK (komo: by KOMO, needs robotic)
 
 
 def simulate_grasps(cfg: SimulateGraspsConfig) -> dict:
@@ -30,17 +31,29 @@ def simulate_grasps(cfg: SimulateGraspsConfig) -> dict:
     from bopask.sim.config import SimConfig
     from bopask.sim.evaluate import dataset_layouts, layout_outcomes, summarize
 
+    check_arm(cfg.arm)
     outcomes = []
     for k, layout in enumerate(dataset_layouts(cfg.root, cfg.split, cfg.seed)):
         if cfg.max_objects is not None and len(outcomes) >= cfg.max_objects:
             break
-        outcomes += layout_outcomes(layout, SimConfig(), seed=cfg.seed + k)
+        outcomes += layout_outcomes(layout, SimConfig(), seed=cfg.seed + k, arm=cfg.arm)
     res = summarize(outcomes)
     if cfg.out is not None:
         cfg.out.mkdir(parents=True, exist_ok=True)
         (cfg.out / "objects.jsonl").write_text("".join(json.dumps(o.to_json()) + "\n" for o in outcomes))
         (cfg.out / "summary.json").write_text(json.dumps(res | {"config": _config_json(cfg)}, indent=1) + "\n")
     return res
+
+
+ARM_HELP = "none: the floating Franka hand; mink|komo: the hand on a Panda arm, joint paths by IK (mink) or KOMO (needs pybullet; komo: robotic)"
+
+
+def check_arm(arm: str) -> None:
+    """InputError unless the --arm choice is known and usable here (before any work is done)."""
+    from bopask.sim.arm import require_arm
+
+    if arm != "none":
+        require_arm(arm)
 
 
 def _config_json(cfg: object) -> dict:
@@ -53,9 +66,10 @@ def grasps_command(root: Path = typer.Argument(..., help="BOP dataset root (hold
                    out: Path | None = typer.Option(None, "--out", help="folder for objects.jsonl and summary.json"),
                    max_objects: int | None = typer.Option(None, "--max-objects", help="stop after about this many"),
                    seed: int = typer.Option(0, "--seed", help="seed of the baseline's random grasps"),
-                   json_out: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
+                   json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
+                   arm: str = typer.Option("none", "--arm", help=ARM_HELP)) -> None:
     """Try the planner's grasps on every object in MuJoCo: top-1, top-5 and a random antipodal baseline."""
-    cfg = SimulateGraspsConfig(root, split, out, max_objects, seed, json_out)
+    cfg = SimulateGraspsConfig(root, split, out, max_objects, seed, json_out, arm)
     res = simulate_grasps(cfg)
     if cfg.json:
         emit_json(res)
@@ -71,14 +85,16 @@ class SimulatePredictionsConfig:
     bop_root: Path | None = None  # default: the manifest's source.root
     reference: bool = False  # also execute each record's own target (the planned grasp or path)
     json: bool = False
+    arm: str = "none"  # as SimulateGraspsConfig.arm
 
 
 def simulate_predictions(cfg: SimulatePredictionsConfig) -> dict:
     """Robot success rate of a model's grasp and trajectory answers, lifted to 3D and run in MuJoCo."""
     from bopask.sim.answers import execute_answers, read_jsonl, summarize_answers
 
+    check_arm(cfg.arm)
     answers = {str(p.get("id")): p.get("prediction") for p in read_jsonl(cfg.predictions) if isinstance(p, dict)}
-    return summarize_answers(execute_answers(cfg.out, answers, cfg.bop_root, reference=cfg.reference))
+    return summarize_answers(execute_answers(cfg.out, answers, cfg.bop_root, reference=cfg.reference, arm=cfg.arm))
 
 
 @simulate_app.command("predictions")
@@ -87,9 +103,10 @@ def predictions_command(out: Path = typer.Argument(..., help="dataset folder wri
                         bop_root: Path | None = typer.Option(None, "--bop-root", help="source BOP root"),
                         reference: bool = typer.Option(False, "--reference",
                                                        help="also execute the planned targets, for comparison"),
-                        json_out: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
+                        json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
+                        arm: str = typer.Option("none", "--arm", help=ARM_HELP)) -> None:
     """Lift a model's grasp and trajectory answers to 3D and execute them in MuJoCo."""
-    cfg = SimulatePredictionsConfig(out, predictions, bop_root, reference, json_out)
+    cfg = SimulatePredictionsConfig(out, predictions, bop_root, reference, json_out, arm)
     res = simulate_predictions(cfg)
     if cfg.json:
         emit_json(res)
@@ -103,6 +120,7 @@ class SimulateShoppingConfig:
     items: int = 3  # 1–4: a bottle, a flat item, another, a second bottle
     episodes: int = 1
     json: bool = False
+    arm: str = "none"  # as SimulateGraspsConfig.arm
 
 
 def simulate_shopping(cfg: SimulateShoppingConfig) -> dict:
@@ -114,7 +132,8 @@ def simulate_shopping(cfg: SimulateShoppingConfig) -> dict:
         raise InputError(f"--items must be 1–4, got {cfg.items}")
     if cfg.episodes < 1:
         raise InputError(f"--episodes must be at least 1, got {cfg.episodes}")
-    outcomes = [o for e in range(cfg.episodes) for o in run_shopping(cfg.seed + e, cfg.items)]
+    check_arm(cfg.arm)
+    outcomes = [o for e in range(cfg.episodes) for o in run_shopping(cfg.seed + e, cfg.items, arm=cfg.arm)]
     return summarize_shopping(outcomes) | {"episodes": cfg.episodes, "seed": cfg.seed}
 
 
@@ -122,9 +141,10 @@ def simulate_shopping(cfg: SimulateShoppingConfig) -> dict:
 def shopping_command(seed: int = typer.Option(0, "--seed", help="seed of the items and their shelves"),
                      items: int = typer.Option(3, "--items", help="items per episode (1–4)"),
                      episodes: int = typer.Option(1, "--episodes", help="episodes, seeds seed, seed + 1, ..."),
-                     json_out: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
+                     json_out: bool = typer.Option(False, "--json", help="print one JSON object"),
+                     arm: str = typer.Option("none", "--arm", help=ARM_HELP)) -> None:
     """The shopping robot: grocery items from shelves into a basket, then to a goal area, in MuJoCo."""
-    res = simulate_shopping(SimulateShoppingConfig(seed, items, episodes, json_out))
+    res = simulate_shopping(SimulateShoppingConfig(seed, items, episodes, json_out, arm))
     if json_out:
         emit_json(res)
         return

@@ -19,12 +19,13 @@ def synth(out: Path = typer.Argument(..., help="output folder (the BOP dataset r
           height: int = typer.Option(480, "--height", help="image height [px]"),
           noise_mm: float = typer.Option(0.0, "--noise-mm", help="σ of Gaussian depth noise [mm]"),
           split: str = typer.Option("test", "--split", help="split folder name"),
+          clutter: float = typer.Option(0.5, "--clutter", help="fraction of scenes packed tightly (0–1)"),
           json: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
     """Write synthetic grocery scenes on a table: models, RGB, depth, masks and BOP ground truth."""
     from bopask.synth import SynthConfig
     from bopask.synth import synth as run
 
-    cfg = SynthConfig(out, scenes, frames, objects, seed, width, height, noise_mm * 1e-3, split)
+    cfg = SynthConfig(out, scenes, frames, objects, seed, width, height, noise_mm * 1e-3, split, clutter=clutter)
     root = run(cfg)
     if json:
         emit_json({"root": str(root), "split": cfg.split, "scenes": cfg.scenes, "frames": cfg.frames,

@@ -31,7 +31,9 @@ def _view_json(T_world_from_cam: np.ndarray) -> dict:
 
 def world(cfg: WorldConfig) -> dict:
     """World frame of a capture (SPEC keys), or of every static layout of a BOP scene."""
-    if cfg.split is None and cfg.scene is None and (cfg.path / "camera.json").is_file():
+    # A BOP root has a camera.json too, but also models/.
+    is_capture = (cfg.path / "camera.json").is_file() and not (cfg.path / "models").is_dir()
+    if cfg.split is None and cfg.scene is None and is_capture:
         from bopask.io.capture import load_capture
         from bopask.world.capture import capture_world
 
@@ -43,9 +45,14 @@ def world(cfg: WorldConfig) -> dict:
         raise InputError("neither a capture (no camera.json) nor given --split and --scene for a BOP root",
                          cfg.path)
     ds = BopDataset(cfg.path)
+    if cfg.frame is not None and cfg.frame not in (ids := ds.scene(cfg.split, cfg.scene).im_ids):
+        raise InputError(f"no frame {cfg.frame} in scene {cfg.scene} (have {ids[:20]})", cfg.path)
     skipped: list = []
     lcfg = LayoutConfig(use_given_world=cfg.use_given_world, seed=cfg.seed)
     layouts = scene_layouts(ds, cfg.split, cfg.scene, lcfg, None if cfg.frame is None else [cfg.frame], skipped)
+    if cfg.frame is not None and not layouts:  # the one frame asked for is unusable: bad input
+        raise InputError(f"frame {cfg.frame} unusable: {'; '.join(e.message for e in skipped) or 'no layout'}",
+                         cfg.path)
     out: dict = {"layouts": [], "skipped": [{"frame": e.path, "reason": e.message} for e in skipped]}
     for lay in layouts:
         meta = {k: lay.meta[k] for k in ("residual_m", "inliers", "depth_frames", "max_registration_dev_m")

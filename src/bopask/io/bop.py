@@ -16,11 +16,34 @@ import numpy as np
 
 from bopask.errors import InputError
 from bopask.geometry import invert_T, is_rotation, make_T
-from bopask.io.images import RGB_EXTS, image_size, read_depth_png, read_json, read_mask, read_rgb
+from bopask.io.images import (
+    RGB_EXTS,
+    image_size,
+    parse_K,
+    positive_number,
+    read_depth_png,
+    read_json,
+    read_mask,
+    read_rgb,
+    valid_depth_m,
+    verify_image,
+)
 from bopask.io.models import ModelSet
 
 _SCENE_RE = re.compile(r"^\d{6}$")
 _CAM_RE = re.compile(r"^scene_camera(?:_(?P<sensor>.+))?\.json$")
+
+
+# An object centre nearer than this to the camera [m] means translations in metres, not millimetres.
+MIN_OBJECT_Z_M = 0.01
+# Depth at the objects may differ from their GT distance by this factor before the units are suspect.
+MAX_DEPTH_GT_RATIO = 4.0
+
+
+def frame_key(dataset: str, split: str, sensor: str | None, scene_id: int, im_id: int) -> str:
+    """`dataset/split/scene/im` (Frame.key) without reading the frame."""
+    split = f"{split}_{sensor}" if sensor else split
+    return f"{dataset}/{split}/{scene_id:06d}/{im_id:06d}"
 
 
 @dataclass(frozen=True)
@@ -75,8 +98,7 @@ class Frame:
     def key(self) -> str:
         """Stable identifier `dataset/split/scene/im`, as used in record ids; a multi-sensor split's sensor
         joins the split part (`test_photoneo`) so two sensors' images never share an id."""
-        split = f"{self.split}_{self.sensor}" if self.sensor else self.split
-        return f"{self.dataset}/{split}/{self.scene_id:06d}/{self.im_id:06d}"
+        return frame_key(self.dataset, self.split, self.sensor, self.scene_id, self.im_id)
 
     @property
     def has_depth(self) -> bool:
@@ -95,6 +117,37 @@ class Frame:
             raise InputError(f"depth is {d.shape[1]}x{d.shape[0]}, rgb is {self.camera.width}x"
                              f"{self.camera.height}", self.depth_path)
         return d
+
+    def check(self) -> None:
+        """Decode every image of the frame and check it against the camera and the GT poses; InputError
+        naming the first bad file (unreadable or truncated, wrong size, depth with no valid pixel or in
+        units that disagree with scene_gt)."""
+        # Whole-file checks, not decodes, where the pixels are not needed here: each image is decoded once.
+        verify_image(self.rgb_path)
+        d = self.depth_m()
+        if d is not None:
+            self._check_depth_units(valid_depth_m(d, self.depth_path))
+        size = (self.camera.width, self.camera.height)
+        for inst in self.instances:
+            for visible in (True, False):
+                p = self.mask_path(inst.gt_idx, visible)
+                if p.is_file():
+                    verify_image(p, size)
+
+    def _check_depth_units(self, depth_m: np.ndarray) -> None:
+        """Depth at the projected object centres (or, when none lands on a valid pixel, the whole image)
+        against their GT distance: a factor over MAX_DEPTH_GT_RATIO means mixed units."""
+        if not self.instances:
+            return
+        t = np.array([i.T_cam_from_model[:3, 3] for i in self.instances])
+        uv = np.floor((t @ self.camera.K.T)[:, :2] / t[:, 2:3]).astype(int)
+        ok = (uv[:, 0] >= 0) & (uv[:, 0] < self.camera.width) & (uv[:, 1] >= 0) & (uv[:, 1] < self.camera.height)
+        at = depth_m[uv[ok, 1], uv[ok, 0]]
+        at = at[at > 0] if np.any(at > 0) else depth_m[depth_m > 0]
+        d, z = float(np.median(at)), float(np.median(t[:, 2]))
+        if not 1 / MAX_DEPTH_GT_RATIO <= d / z <= MAX_DEPTH_GT_RATIO:
+            raise InputError(f"depth at the objects is {d:.3g} m but scene_gt puts them at {z:.3g} m: "
+                             "depth_scale or units disagree", self.depth_path)
 
     def _mask_dir(self, visible: bool) -> Path:
         name = "mask_visib" if visible else "mask"
@@ -118,16 +171,6 @@ class Frame:
         return m
 
 
-def _parse_K(raw: object, path: Path, im: str) -> np.ndarray:
-    try:
-        K = np.array(raw, float).reshape(3, 3)
-    except (TypeError, ValueError):
-        raise InputError(f"frame {im}: cam_K must hold 9 numbers", path) from None
-    if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0 or abs(np.linalg.det(K)) < 1e-9:
-        raise InputError(f"frame {im}: cam_K is zero or singular (fx={K[0, 0]}, fy={K[1, 1]})", path)
-    return K
-
-
 def _parse_Rt(R_raw: object, t_raw: object, path: Path, what: str) -> np.ndarray:
     """4x4 [m] from BOP's row-major R and t [mm]; rejects non-rotations."""
     try:
@@ -140,9 +183,8 @@ def _parse_Rt(R_raw: object, t_raw: object, path: Path, what: str) -> np.ndarray
         raise InputError(f"{what}: rotation is not a rotation (det {np.linalg.det(R):.3f})", path)
     if not np.all(np.isfinite(t)):
         raise InputError(f"{what}: translation is not finite", path)
-    # Re-orthonormalise: BOP stores 8 decimals.
-    U, _, Vt = np.linalg.svd(R)
-    return make_T(U @ Vt, t)
+    # Kept as stored (not re-orthonormalised): bop_toolkit projects and renders with R as given.
+    return make_T(R, t)
 
 
 class Scene:
@@ -200,6 +242,12 @@ class Scene:
                 raise InputError(f"image id {k!r} is not an integer", self._json_path("scene_camera")) from None
         return sorted(out)
 
+    def load(self) -> None:
+        """Parse the scene's JSON files now; InputError naming a missing, corrupt or frameless one."""
+        if not self.im_ids:
+            raise InputError("holds no frame", self._json_path("scene_camera"))
+        _ = self._gt_raw, self._gt_info_raw
+
     @property
     def has_gt(self) -> bool:
         return bool(self._gt_raw)
@@ -220,10 +268,8 @@ class Scene:
             raise InputError(f"no camera for image {im_id}", cam_path)
         if not isinstance(c, dict) or "cam_K" not in c:
             raise InputError(f"frame {im_id}: entry has no cam_K", cam_path)
-        K = _parse_K(c["cam_K"], cam_path, str(im_id))
-        depth_scale = float(c.get("depth_scale", 1.0))
-        if not np.isfinite(depth_scale) or depth_scale <= 0:
-            raise InputError(f"frame {im_id}: depth_scale must be positive, got {depth_scale}", cam_path)
+        K = parse_K(c["cam_K"], cam_path, f"frame {im_id}")
+        depth_scale = positive_number(c.get("depth_scale", 1.0), f"frame {im_id}: depth_scale", cam_path)
         T_cw = None
         if "cam_R_w2c" in c and "cam_t_w2c" in c:
             T_cw = _parse_Rt(c["cam_R_w2c"], c["cam_t_w2c"], cam_path, f"frame {im_id} cam_R_w2c")
@@ -244,8 +290,15 @@ class Scene:
             try:
                 oid = int(g["obj_id"])
                 T = _parse_Rt(g["cam_R_m2c"], g["cam_t_m2c"], gt_path, f"frame {im_id} instance {k}")
-            except (KeyError, TypeError):
+            except (KeyError, TypeError, ValueError):
                 raise InputError(f"frame {im_id} instance {k}: needs obj_id, cam_R_m2c, cam_t_m2c", gt_path) from None
+            z = float(T[2, 3])
+            if z <= 0:
+                raise InputError(f"frame {im_id} instance {k} (object {oid}): centre is behind the camera "
+                                 f"(z = {z:.3f} m)", gt_path)
+            if z < MIN_OBJECT_Z_M:
+                raise InputError(f"frame {im_id} instance {k} (object {oid}): centre only {z * 1e3:.2f} mm in "
+                                 "front of the camera: cam_t_m2c must be in millimetres", gt_path)
             gi = None
             if infos:
                 try:

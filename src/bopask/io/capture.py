@@ -8,7 +8,16 @@ from pathlib import Path
 import numpy as np
 
 from bopask.errors import InputError
-from bopask.io.images import read_depth_npy, read_depth_png, read_json, read_mask, read_rgb
+from bopask.io.images import (
+    parse_K,
+    positive_number,
+    read_depth_npy,
+    read_depth_png,
+    read_json,
+    read_mask,
+    read_rgb,
+    valid_depth_m,
+)
 
 
 @dataclass
@@ -21,6 +30,7 @@ class Capture:
     depth_m: np.ndarray  # (H, W) float32 [m]
     instance_mask: np.ndarray | None = None  # (H, W) int, 0 = no object
     labels: dict[int, str] = field(default_factory=dict)
+    depth_path: Path | None = None  # the file depth_m was read from
 
     @property
     def width(self) -> int:
@@ -50,15 +60,8 @@ def load_capture(folder: str | Path) -> Capture:
     cam = read_json(cam_path)
     if not isinstance(cam, dict) or "cam_K" not in cam:
         raise InputError("needs a cam_K entry", cam_path)
-    try:
-        K = np.array(cam["cam_K"], float).reshape(3, 3)
-    except (TypeError, ValueError):
-        raise InputError("cam_K must hold 9 numbers", cam_path) from None
-    if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0 or abs(np.linalg.det(K)) < 1e-9:
-        raise InputError(f"cam_K is zero or singular (fx={K[0, 0]}, fy={K[1, 1]})", cam_path)
-    scale = float(cam.get("depth_scale", 1.0))
-    if not np.isfinite(scale) or scale <= 0:
-        raise InputError(f"depth_scale must be positive, got {scale}", cam_path)
+    K = parse_K(cam["cam_K"], cam_path)
+    scale = positive_number(cam.get("depth_scale", 1.0), "depth_scale", cam_path)
     rgb_path = _first(folder, ("rgb.png", "rgb.jpg", "rgb.jpeg"))
     if rgb_path is None:
         raise InputError("no rgb.png or rgb.jpg", folder / "rgb.png")
@@ -70,11 +73,7 @@ def load_capture(folder: str | Path) -> Capture:
     if depth.shape != rgb.shape[:2]:
         raise InputError(f"depth is {depth.shape[1]}x{depth.shape[0]}, rgb is {rgb.shape[1]}x{rgb.shape[0]}",
                          depth_path)
-    depth = np.where(np.isfinite(depth) & (depth > 0), depth, 0).astype(np.float32)
-    if not np.any(depth > 0):
-        raise InputError("depth has no valid pixel (all 0, NaN or inf)", depth_path)
-    if np.nanmedian(depth[depth > 0]) > 50:
-        raise InputError("depth median is over 50 m: wrong depth_scale or units", depth_path)
+    depth = valid_depth_m(depth, depth_path)
     mask = None
     mask_path = folder / "mask.png"
     if mask_path.is_file():
@@ -92,4 +91,4 @@ def load_capture(folder: str | Path) -> Capture:
             labels = {int(k): str(v) for k, v in raw.items()}
         except ValueError:
             raise InputError("instance ids must be integers", lab_path) from None
-    return Capture(folder, K, rgb, depth, mask, labels)
+    return Capture(folder, K, rgb, depth, mask, labels, depth_path)

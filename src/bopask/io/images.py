@@ -27,11 +27,54 @@ def read_json(path: Path) -> Any:
         raise InputError(f"unreadable: {e}", path) from None
 
 
+def positive_number(raw: object, key: str, path: Path) -> float:
+    """`raw` as a finite positive float; InputError naming `key` and `path` otherwise."""
+    try:
+        v = float(raw)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InputError(f"{key} must be a number, got {raw!r}", path) from None
+    if not np.isfinite(v) or v <= 0:
+        raise InputError(f"{key} must be positive, got {v}", path)
+    return v
+
+
+def parse_K(raw: object, path: Path, what: str = "") -> np.ndarray:
+    """Intrinsics (3, 3) [px] from BOP's row-major cam_K; InputError naming `path` (and `what`, e.g. the
+    frame) when it is not 9 finite numbers with positive focal lengths and an invertible matrix."""
+    pre = f"{what}: " if what else ""
+    try:
+        K = np.array(raw, float).reshape(3, 3)
+    except (TypeError, ValueError):
+        raise InputError(f"{pre}cam_K must hold 9 numbers", path) from None
+    if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0 or abs(np.linalg.det(K)) < 1e-9:
+        raise InputError(f"{pre}cam_K is zero or singular (fx={K[0, 0]}, fy={K[1, 1]})", path)
+    return K
+
+
 def _open(path: Path) -> Image.Image:
     try:
         im = Image.open(path)
         im.load()
         return im
+    except FileNotFoundError:
+        raise InputError("file not found", path) from None
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as e:
+        raise InputError(f"unreadable image ({e.__class__.__name__})", path) from None
+
+
+def verify_image(path: Path, size: tuple[int, int] | None = None) -> None:
+    """Check that an image file is whole (and of `size` (W, H) if given) without keeping its pixels.
+
+    PNGs are checked chunk by chunk (CRCs to the end), far cheaper than decoding; other formats decode.
+    """
+    try:
+        with Image.open(path) as im:
+            if size is not None and im.size != tuple(size):
+                raise InputError(f"image is {im.size[0]}x{im.size[1]}, expected {size[0]}x{size[1]}", path)
+            if im.format == "PNG":
+                im.verify()
+            else:
+                im.load()
     except FileNotFoundError:
         raise InputError("file not found", path) from None
     except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as e:
@@ -53,7 +96,7 @@ def image_size(path: Path) -> tuple[int, int]:
             return im.size
     except FileNotFoundError:
         raise InputError("file not found", path) from None
-    except (UnidentifiedImageError, OSError) as e:
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as e:
         raise InputError(f"unreadable image ({e.__class__.__name__})", path) from None
 
 
@@ -77,6 +120,25 @@ def read_depth_npy(path: Path) -> np.ndarray:
     if arr.ndim != 2 or not np.issubdtype(arr.dtype, np.number):
         raise InputError(f"depth must be a numeric H×W array, got {arr.dtype} {arr.shape}", path)
     return arr.astype(np.float32)
+
+
+# Plausible median of valid depth [m]: beyond these the file is in the wrong units (m vs mm) or scale.
+MIN_MEDIAN_DEPTH_M = 0.02
+MAX_MEDIAN_DEPTH_M = 50.0
+
+
+def valid_depth_m(depth_m: np.ndarray, path: Path) -> np.ndarray:
+    """Depth (H, W) float32 [m] with NaN/inf/negative set to 0 (invalid); InputError naming `path` when no
+    pixel is valid or the median valid depth lies outside [MIN_MEDIAN_DEPTH_M, MAX_MEDIAN_DEPTH_M]."""
+    d = np.where(np.isfinite(depth_m) & (depth_m > 0), depth_m, 0).astype(np.float32)
+    valid = d[d > 0]
+    if valid.size == 0:
+        raise InputError("depth has no valid pixel (all 0, NaN or inf)", path)
+    med = float(np.median(valid))
+    if not MIN_MEDIAN_DEPTH_M <= med <= MAX_MEDIAN_DEPTH_M:
+        raise InputError(f"depth median is {med:.4g} m, outside {MIN_MEDIAN_DEPTH_M}-{MAX_MEDIAN_DEPTH_M:g} m: "
+                         "wrong depth_scale or units (PNG: millimetres x depth_scale; .npy: metres)", path)
+    return d
 
 
 def read_mask(path: Path) -> np.ndarray:

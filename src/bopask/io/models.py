@@ -33,16 +33,23 @@ class ModelInfo:
         except (KeyError, TypeError, ValueError) as e:
             raise InputError(f"object {obj_id}: missing or bad key {e}", path) from None
         disc = []
-        for s in d.get("symmetries_discrete", []):
-            T = np.array(s, float).reshape(4, 4)
-            T[:3, 3] *= 1e-3
-            disc.append(T)
-        cont = tuple(
-            {"axis": list(map(float, s["axis"])), "offset_m": [float(o) * 1e-3 for o in s["offset"]]}
-            for s in d.get("symmetries_continuous", [])
-        )
+        try:
+            for s in d.get("symmetries_discrete", []):
+                T = np.array(s, float).reshape(4, 4)
+                T[:3, 3] *= 1e-3
+                disc.append(T)
+            cont = tuple(
+                {"axis": [float(a) for a in np.reshape(s["axis"], 3)],
+                 "offset_m": [float(o) * 1e-3 for o in np.reshape(s["offset"], 3)]}
+                for s in d.get("symmetries_continuous", [])
+            )
+        except (KeyError, TypeError, ValueError):
+            raise InputError(f"object {obj_id}: symmetries must be 16-number matrices and "
+                             "{axis, offset} triples", path) from None
         if not (np.all(np.isfinite(sz)) and np.all(sz > 0)):
             raise InputError(f"object {obj_id}: size must be positive, got {sz * 1e3} mm", path)
+        if not (np.isfinite(diam) and diam > 0):
+            raise InputError(f"object {obj_id}: diameter must be positive, got {diam * 1e3} mm", path)
         return ModelInfo(obj_id, diam, mn, sz, tuple(disc), cont)
 
 

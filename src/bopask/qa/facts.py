@@ -14,6 +14,7 @@ import numpy as np
 from bopask.geometry import box_corners, transform_points
 from bopask.io.models import ModelSet
 from bopask.qa.boxes import upright_box
+from bopask.qa.symmetry import canonical_corners
 from bopask.relations.instances import instance_qualifiers
 from bopask.relations.spatial import RelationConfig
 from bopask.scene import Layout, View
@@ -55,13 +56,15 @@ class ViewFacts:
         return bool(np.all(np.isfinite(uv)) and np.all((uv >= 0) & (uv <= [W, H])))
 
     def corners_cam(self, k: int) -> np.ndarray:
-        """The 8 SPEC-ordered corners (8, 3) [m] of object k's model box (capture: its upright box) in the camera."""
+        """The 8 SPEC-ordered corners (8, 3) [m] of object k's model box (capture: its upright box) in the camera.
+
+        A symmetric model's box is taken under its canonical symmetry-equivalent pose (`qa.symmetry`).
+        """
         o = self.layout.objects[self.index[k]]
         T_cam_from_world = self.view.T_cam_from_world
         if o.model is not None:
             info = o.model.info
-            return transform_points(T_cam_from_world @ self.T_world_from_model[k],
-                                    box_corners(info.bbox_min_m, info.bbox_size_m))
+            return canonical_corners(T_cam_from_world @ self.T_world_from_model[k], info)
         T_world_from_box, bmin, bsize = upright_box(o.vertices_world())
         return transform_points(T_cam_from_world @ T_world_from_box, box_corners(bmin, bsize))
 

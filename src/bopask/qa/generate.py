@@ -101,21 +101,36 @@ def plan_units(ds: BopDataset, cfg: GenerateConfig, scene_ids: list[int]) -> tup
     from bopask.world.layouts import scene_frame_groups
 
     units, skipped, requested = [], [], 0
+    bad_scenes: list[InputError] = []
     for s in scene_ids:
-        ids, bad = _frames_of(ds, cfg, s)
-        requested += len(ids) + len(bad)
-        skipped += bad
         errs: list[FrameSkipped] = []
         try:
+            ids, bad = _frames_of(ds, cfg, s)
             groups = scene_frame_groups(ds, cfg.split, s, cfg.layout_config(), frames=ids, skipped=errs)
         except InputError as e:
             if not cfg.skip_bad_scenes:
                 raise
-            skipped += [{"scene_id": s, "im_id": i, "reason": e.line()} for i in ids]
+            bad_scenes.append(e)
+            ids = list(cfg.frames) if cfg.frames is not None else _listed_frames(ds, cfg, s)
+            requested += len(ids)
+            rows = [{"scene_id": s, "im_id": i, "reason": e.line()} for i in ids]
+            skipped += rows or [{"scene_id": s, "reason": e.line()}]
             continue
-        skipped += [_skip_row(e) for e in errs]
+        requested += len(ids) + len(bad)
+        skipped += bad + [_skip_row(e) for e in errs]
         units += [Unit(s, tuple(g)) for g in groups]
+    # Every scene malformed: nothing to skip to, so it is bad input.
+    if bad_scenes and len(bad_scenes) == len(scene_ids):
+        raise bad_scenes[0]
     return units, skipped, requested
+
+
+def _listed_frames(ds: BopDataset, cfg: GenerateConfig, scene_id: int) -> list[int]:
+    """Image ids of a malformed scene as far as they can be read (none when scene_camera.json is broken)."""
+    try:
+        return ds.scene(cfg.split, scene_id).im_ids
+    except InputError:
+        return []
 
 
 def assemble(out: Path, results: list[dict], link_images: bool) -> dict:
@@ -158,12 +173,19 @@ def generate(cfg: GenerateConfig) -> dict:
     from tqdm import tqdm
 
     t0 = time.perf_counter()
+    if Path(cfg.out).exists() and not Path(cfg.out).is_dir():
+        raise InputError("output exists and is not a folder", cfg.out)
     ds = BopDataset(cfg.root, name=cfg.dataset_name)
     if not ds.has_models:
         raise InputError("no models/models_info.json: generate needs the object models", ds.root / "models")
+    _ = ds.models  # a malformed models_info.json is bad input for the whole dataset
     scene_ids = list(cfg.scenes) if cfg.scenes is not None else ds.scene_ids(cfg.split)
+    if not scene_ids:
+        raise InputError("split holds no scene folder (six digits)", ds.root / cfg.split)
     for s in scene_ids:
         ds.scene(cfg.split, s)  # raises InputError naming the valid scenes
+    # Planned before OUT is touched, so bad input leaves no output folder behind.
+    units, skipped, requested = plan_units(ds, cfg, scene_ids)
     out = Path(cfg.out)
     store = UnitStore(out)
     h = config_hash(cfg)
@@ -172,7 +194,6 @@ def generate(cfg: GenerateConfig) -> dict:
         store.clear()  # units of another configuration cannot be reused
     store.sweep_temporaries()
     atomic_write_text(stamp, h + "\n")
-    units, skipped, requested = plan_units(ds, cfg, scene_ids)
     todo = [u for u in units if not store.is_done(u.id)]
     engine = EngineConfig(cfg.engine, cfg.workers, cfg.address)
     n_todo = sum(len(u.frames) for u in todo)

@@ -1,5 +1,7 @@
 """Optional LLM paraphraser: rewrites a question body through any OpenAI-compatible chat endpoint,
-with an on-disk cache (same body, model and prompt → the cached text, no call).
+with an on-disk cache (same body, model and prompt → the cached text, no call): one JSON file per
+question body, {"model", "body", "text"}, named by the SHA-256 of (model, prompt, body), so a cache
+folder can be shared between runs, workers and datasets (`generate --llm-cache DIR`).
 
 Never required: a failed call or a rewrite that drops an object's name falls back to the grammar's
 body. Only the body is rewritten; the format and bounds clauses stay exact.
@@ -41,15 +43,21 @@ class LlmParaphraser:
 
     def rewrite(self, body: str, keep: list[str]) -> tuple[str, bool]:
         """(text, from_llm): the paraphrase when it is usable (keeps every phrase of `keep`), else `body`."""
+        from bopask.scale.store import atomic_write_text
+
         path = self.cache_dir / f"{self._key(body)}.json"
+        text = None
         if path.is_file():
-            text = json.loads(path.read_text(encoding="utf-8"))["text"]
-        else:
+            try:
+                text = str(json.loads(path.read_text(encoding="utf-8"))["text"])
+            except (OSError, ValueError, KeyError, TypeError):
+                text = None  # a damaged entry is fetched again and replaced
+        if text is None:
             try:
                 text = self._call(body)
             except (OSError, ValueError, KeyError, IndexError, TypeError):
                 return body, False
-            self.cache_dir.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps({"body": body, "text": text}), encoding="utf-8")
+            # Atomic: workers sharing one cache folder never read a half-written entry.
+            atomic_write_text(path, json.dumps({"model": self.model, "body": body, "text": text}))
         ok = 0 < len(text) <= self.max_chars and all(k.lower() in text.lower() for k in keep)
         return (text, True) if ok else (body, False)

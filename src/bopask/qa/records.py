@@ -2,7 +2,9 @@
 
 A pure function of (dataset, layout, config): the same inputs give the same records, whatever order
 layouts are processed in (each view and type draws from its own seed, see `bopask.qa.seeds`).
-Record ids are `{dataset}/{split}/{scene:06d}/{im:06d}/{type}/{k}`.
+Record ids are `{dataset}/{split}/{scene:06d}/{im:06d}/{type}/{k}`; in a multi-sensor BOP split the
+sensor joins the split part (`test_cam1`, as `Frame.key`) of the id and of the image path, and the
+record says `"sensor"`, so that two sensors' images never share an id or a file.
 """
 
 from __future__ import annotations
@@ -48,10 +50,16 @@ def _name(f: ViewFacts, k: int, table: DescriptionTable, rng: np.random.Generato
     return _QUALIFIED[int(rng.integers(len(_QUALIFIED)))].format(q=q, d=d)
 
 
+def split_part(view: View, split: str) -> str:
+    """The split as ids and image paths name it: `split`, or `split_sensor` for a multi-sensor frame."""
+    sensor = view.frame.sensor if view.frame is not None else None
+    return f"{split}_{sensor}" if sensor else split
+
+
 def image_relpath(view: View, dataset: str, split: str, scene_id: int) -> str:
-    """Where a view's image lies under OUT: images/{dataset}/{split}/{scene:06d}/{im:06d}{ext}."""
+    """Where a view's image lies under OUT: images/{dataset}/{split[_sensor]}/{scene:06d}/{im:06d}{ext}."""
     ext = view.frame.rgb_path.suffix.lower() if view.frame is not None else ".png"
-    return f"images/{dataset}/{split}/{scene_id:06d}/{view.im_id:06d}{ext}"
+    return f"images/{dataset}/{split_part(view, split)}/{scene_id:06d}/{view.im_id:06d}{ext}"
 
 
 def _where(layout: Layout, view: View, ds: BopDataset | None, cfg: GenerateConfig) -> tuple[str, str, int]:
@@ -69,9 +77,10 @@ def _record(item: Item, k: int, f: ViewFacts, where: tuple[str, str, int], table
     if para is not None:
         body, _ = para.rewrite(body, list(names.values()))
     size = f.size
+    sensor = {"sensor": f.view.frame.sensor} if f.view.frame is not None and f.view.frame.sensor else {}
     return {
-        "id": f"{dataset}/{split}/{scene_id:06d}/{f.view.im_id:06d}/{item.qtype}/{k}",
-        "dataset": dataset, "split": split, "scene_id": scene_id, "im_id": int(f.view.im_id),
+        "id": f"{dataset}/{split_part(f.view, split)}/{scene_id:06d}/{f.view.im_id:06d}/{item.qtype}/{k}",
+        "dataset": dataset, "split": split, **sensor, "scene_id": scene_id, "im_id": int(f.view.im_id),
         "image": image_relpath(f.view, dataset, split, scene_id),
         "image_size": [size[0], size[1]],
         "type": item.qtype,

@@ -1,5 +1,5 @@
 """Rearrangement: a target needs clearing when every grasp of it collides with a neighbour; its blockers
-are the neighbours those grasps collide with."""
+are the neighbours those grasps collide with (the union over all candidates)."""
 
 from __future__ import annotations
 
@@ -13,15 +13,12 @@ def blockers_of(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND) 
     None when the object has no candidate at all (nothing to clear for) or some candidate is free of
     neighbours (it can be grasped as it stands).
     """
-    from bopask.grasp.api import colliding_objects, grasp_candidates
+    from bopask.grasp.api import colliding_objects_batch, grasp_candidates
 
     candidates = grasp_candidates(layout, obj_index, gripper)
     if not candidates:
         return None
-    blockers: set[int] = set()
-    for g in candidates:  # best first: a free grasp usually comes early, and ends the search
-        hit = colliding_objects(layout, obj_index, g, gripper)
-        if not hit:
-            return None
-        blockers.update(int(j) for j in hit)
-    return sorted(blockers)
+    hits = colliding_objects_batch(layout, obj_index, candidates, gripper)  # one batched test of all candidates
+    if not all(hits):
+        return None
+    return sorted({int(j) for h in hits for j in h})

@@ -56,9 +56,10 @@ def _bop_root(out: Path, bop_root: Path | None) -> Path:
 
 
 def execute_answers(out: Path, answers: dict[str, str], bop_root: Path | None = None,
-                    cfg: SimConfig | None = None, reference: bool = False) -> list[AnswerOutcome]:
+                    cfg: SimConfig | None = None, reference: bool = False, arm: str = "none") -> list[AnswerOutcome]:
     """Run answers {record id: raw model text} for the grasp and trajectory records of dataset OUT;
-    with `reference`, also each record's own target (see AnswerOutcome.planned)."""
+    with `reference`, also each record's own target (see AnswerOutcome.planned); `arm`: the hand
+    floating ("none") or on a Panda arm (see `bopask.sim.scene.build_scene`)."""
     from bopask.grasp.api import object_grasps
     from bopask.grasp.types import Grasp
     from bopask.score.dialects import detect_dialect
@@ -81,7 +82,7 @@ def execute_answers(out: Path, answers: dict[str, str], bop_root: Path | None = 
         frame = ds.scene(split, sid).frame(im)
         T_wc = world_of_frame(frame)
         layout = layout_from_frame(frame, ds.models, T_wc)
-        scene = build_scene(layout, FRANKA_HAND, cfg)
+        scene = build_scene(layout, FRANKA_HAND, cfg, arm=arm)
         depth, K = frame.depth_m(), frame.camera.K
         for r in recs:
             size, t = tuple(r["image_size"]), r["target"]

@@ -62,13 +62,14 @@ def dataset_layouts(root: Path, split: str, seed: int = 0) -> Iterator[Layout]:
 
 
 def layout_outcomes(layout: Layout, cfg: SimConfig, gripper: Gripper = FRANKA_HAND, seed: int = 0,
-                    top_k: int = 5) -> list[ObjectOutcome]:
-    """Grasp trials on every object of the layout; the baseline's candidate is drawn with `seed`."""
+                    top_k: int = 5, arm: str = "none") -> list[ObjectOutcome]:
+    """Grasp trials on every object of the layout; the baseline's candidate is drawn with `seed`;
+    `arm`: the hand floating ("none") or on a Panda arm (see `bopask.sim.scene.build_scene`)."""
     from bopask.grasp.api import grasp_candidates, object_grasps
     from bopask.sim.scene import build_scene
     from bopask.sim.trial import grasp_trial
 
-    scene = build_scene(layout, gripper, cfg)
+    scene = build_scene(layout, gripper, cfg, arm=arm)
     rng = np.random.default_rng(seed)
     out = []
     for i, obj in enumerate(layout.objects):
@@ -108,20 +109,22 @@ class PlaceOutcome:
     success: bool
     error_m: float | None
     knocked: tuple[int, ...]
+    reachable: bool = True  # False: the arm could not follow the motion (IK failed)
 
     def to_json(self) -> dict:
         return asdict(self)
 
 
 def layout_place_outcomes(layout: Layout, cfg: SimConfig, gripper: Gripper = FRANKA_HAND,
-                          seed: int = 0) -> list[PlaceOutcome]:
-    """Each object i in turn carried by its best grasp along the planned path to object (i + 1) mod n."""
+                          seed: int = 0, arm: str = "none") -> list[PlaceOutcome]:
+    """Each object i in turn carried by its best grasp along the planned path to object (i + 1) mod n
+    (`arm` as in `layout_outcomes`)."""
     from bopask.grasp.api import object_grasps
     from bopask.plan.api import plan_path
     from bopask.sim.place import pick_and_place
     from bopask.sim.scene import build_scene
 
-    scene = build_scene(layout, gripper, cfg)
+    scene = build_scene(layout, gripper, cfg, arm=arm)
     n, out = len(layout.objects), []
     for i in range(n if n > 1 else 0):
         j = (i + 1) % n
@@ -131,5 +134,5 @@ def layout_place_outcomes(layout: Layout, cfg: SimConfig, gripper: Gripper = FRA
             out.append(PlaceOutcome(layout.key, i, j, False, False, None, ()))
             continue
         r = pick_and_place(scene, i, grasps[0], path)
-        out.append(PlaceOutcome(layout.key, i, j, True, r.success, r.error_m, r.knocked))
+        out.append(PlaceOutcome(layout.key, i, j, True, r.success, r.error_m, r.knocked, r.reachable))
     return out

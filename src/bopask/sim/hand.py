@@ -1,4 +1,8 @@
-"""Driving the floating hand of a SimScene: poses, smooth straight-line moves, finger targets, contacts."""
+"""Driving the hand of a SimScene: poses, smooth straight-line moves, finger targets, contacts.
+
+The floating hand follows its mocap target; a hand on an arm (scene.arm) is moved by the arm's
+joint-space paths (`bopask.sim.arm_drive`), which raise arm_drive.Unreachable for a pose out of reach.
+"""
 
 from __future__ import annotations
 
@@ -12,6 +16,10 @@ def reset(scene: SimScene) -> None:
     import mujoco
 
     mujoco.mj_resetData(scene.model, scene.data)
+    if scene.arm is not None:
+        from bopask.sim import arm_drive
+
+        arm_drive.reset(scene)
     open_fingers(scene, scene.gripper.max_width_m / 2, teleport=True)
     mujoco.mj_forward(scene.model, scene.data)
 
@@ -19,7 +27,7 @@ def reset(scene: SimScene) -> None:
 def open_fingers(scene: SimScene, half_width_m: float, teleport: bool = False) -> None:
     """Target each finger's inner face at ±half_width_m from the grasp frame's origin [m]."""
     half = float(np.clip(half_width_m, 0.0, scene.gripper.max_width_m / 2))
-    scene.data.ctrl[:] = half
+    scene.data.ctrl[list(scene.finger_actuator_ids)] = half
     if teleport:
         for adr in scene.finger_qpos_adr:
             scene.data.qpos[adr] = half
@@ -27,12 +35,19 @@ def open_fingers(scene: SimScene, half_width_m: float, teleport: bool = False) -
 
 def close_fingers(scene: SimScene) -> None:
     """Target the fully closed position: the force limit then presses with cfg.grip_force_n per finger."""
-    scene.data.ctrl[:] = 0.0
+    scene.data.ctrl[list(scene.finger_actuator_ids)] = 0.0
 
 
 def set_hand_pose(scene: SimScene, T_world_from_hand: np.ndarray) -> None:
-    """Place the hand and its target (grasp frame, (4, 4) [m]) at once, at rest."""
+    """Place the hand and its target (grasp frame, (4, 4) [m]) at once, at rest. An arm instead
+    reaches the pose over everything (see `arm_drive.reach`)."""
     import mujoco
+
+    if scene.arm is not None:
+        from bopask.sim import arm_drive
+
+        arm_drive.reach(scene, T_world_from_hand)
+        return
 
     q = np.zeros(4)
     mujoco.mju_mat2Quat(q, np.ascontiguousarray(T_world_from_hand[:3, :3], dtype=float).ravel())
@@ -47,6 +62,8 @@ def set_hand_pose(scene: SimScene, T_world_from_hand: np.ndarray) -> None:
 
 def hand_position(scene: SimScene) -> np.ndarray:
     """The hand target's (grasp frame's) origin (3,) [m] in the world."""
+    if scene.arm is not None:
+        return scene.arm.T_target[:3, 3].copy()
     return np.array(scene.data.mocap_pos[scene.hand_mocap_id])
 
 
@@ -61,6 +78,12 @@ def step(scene: SimScene, duration_s: float) -> None:
 def follow(scene: SimScene, positions_world: np.ndarray) -> None:
     """Move the hand origin through positions_world (S, 3) [m], one physics step each (orientation kept)."""
     import mujoco
+
+    if scene.arm is not None:
+        from bopask.sim import arm_drive
+
+        arm_drive.follow(scene, positions_world)
+        return
 
     for p in positions_world:
         scene.data.mocap_pos[scene.hand_mocap_id] = p

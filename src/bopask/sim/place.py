@@ -13,6 +13,7 @@ import numpy as np
 from bopask.geometry import transform_points
 from bopask.grasp.types import Grasp
 from bopask.sim import hand
+from bopask.sim.arm_drive import Unreachable
 from bopask.sim.scene import SimScene
 from bopask.sim.trial import grasp_and_lift, held, settle
 
@@ -26,6 +27,7 @@ class PlaceTrial:
     grasped: bool  # both fingers on the object when the carry began
     error_m: float  # xy distance of the object's centre from the goal at the end [m]
     knocked: tuple[int, ...]  # Layout indices of other objects tilted or shifted past the limits
+    reachable: bool = True  # False: an arm could not follow the motion (IK failed) and stopped there
 
 
 def posed_vertices(scene: SimScene, index: int) -> np.ndarray:
@@ -100,8 +102,12 @@ def pick_and_place(scene: SimScene, index: int, grasp: Grasp, path_world: np.nda
     goal = path_world[-1, :2] if goal_xy is None else np.asarray(goal_xy, float)
     settle(scene)
     rest = [hand.body_pose(scene, b) for b in scene.object_body_ids]
-    grasped = carry_and_release(scene, index, grasp, path_world)
+    try:
+        grasped, reachable = carry_and_release(scene, index, grasp, path_world), True
+    except Unreachable:
+        grasped, reachable = held(scene, index) == 2, False
     v = posed_vertices(scene, index)
     error = float(np.linalg.norm((v[:, :2].min(0) + v[:, :2].max(0)) / 2 - goal))
     knocked = knocked_over(scene, rest, index)
-    return PlaceTrial(bool(grasped and error <= scene.cfg.place_tolerance_m and not knocked), grasped, error, knocked)
+    ok = reachable and grasped and error <= scene.cfg.place_tolerance_m and not knocked
+    return PlaceTrial(bool(ok), grasped, error, knocked, reachable)

@@ -9,6 +9,7 @@ whose force is clipped to cfg.grip_force_n, so that a closed finger presses with
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,6 +17,9 @@ from bopask.grasp.gripper import FRANKA_HAND, Gripper
 from bopask.scene import Layout
 from bopask.sim.config import SimConfig
 from bopask.sim.pieces import collision_pieces, mesh_volume_m3
+
+if TYPE_CHECKING:
+    from bopask.sim.arm import ArmRig
 
 _PARK_Z_M = 1.5  # the hand waits this high above the table, out of reach of every object
 _FINGER_KP = 5000.0  # [N/m]: saturates at the force limit 1 mm before the target
@@ -45,7 +49,8 @@ class Fixture:
 
 @dataclass
 class SimScene:
-    """A compiled scene: `model`, `data` (mujoco), and the ids that the trials read."""
+    """A compiled scene: `model`, `data` (mujoco), and the ids that the trials read. With `arm` (see
+    `bopask.sim.arm`) the hand sits on a Panda arm and the hand_* fields are unused (−1)."""
 
     layout: Layout
     model: object  # mujoco.MjModel
@@ -60,6 +65,8 @@ class SimScene:
     gripper: Gripper
     cfg: SimConfig
     fixtures: tuple[Fixture, ...] = ()
+    finger_actuator_ids: tuple[int, int] = (0, 1)
+    arm: ArmRig | None = None
 
 
 def _quat_wxyz(R: np.ndarray) -> np.ndarray:
@@ -74,7 +81,9 @@ def _fmt(a: np.ndarray) -> str:
     return " ".join(f"{x:.6g}" for x in np.ravel(a))
 
 
-def _hand_xml(g: Gripper, cfg: SimConfig) -> str:
+def hand_contents_xml(g: Gripper, cfg: SimConfig) -> str:
+    """The hand's palm geom and its two finger bodies, in the grasp frame (MJCF text): the floating
+    hand's free body and the arm's flange body both hold them."""
     half_t, half_w, half_l = g.finger_thickness_m / 2, g.finger_width_m / 2, g.finger_length_m / 2
     palm_half = (g.palm_width_m / 2, g.palm_thickness_m / 2, g.palm_depth_m / 2)
     stroke = g.max_width_m / 2
@@ -87,14 +96,17 @@ def _hand_xml(g: Gripper, cfg: SimConfig) -> str:
             f'<geom name="finger_{side}" type="box" size="{half_t} {half_w} {half_l}" '
             f'pos="{sign * half_t} 0 {-half_l}" mass="{_FINGER_MASS_KG}" condim="4" friction="{fr}" '
             f'rgba="0.9 0.9 0.9 1"/></body>')
+    return (f'<geom name="palm" type="box" size="{_fmt(palm_half)}" mass="{_HAND_MASS_KG}" '
+            f'pos="0 0 {-g.finger_length_m - palm_half[2]}" rgba="0.95 0.95 0.95 1"/>' + "".join(fingers))
+
+
+def _hand_xml(g: Gripper, cfg: SimConfig) -> str:
     return (f'<body name="hand_target" mocap="true" pos="0 0 {_PARK_Z_M}"/>'
             f'<body name="hand" pos="0 0 {_PARK_Z_M}" gravcomp="1"><freejoint name="hand"/>'
-            f'<geom name="palm" type="box" size="{_fmt(palm_half)}" mass="{_HAND_MASS_KG}" '
-            f'pos="0 0 {-g.finger_length_m - palm_half[2]}" rgba="0.95 0.95 0.95 1"/>'
-            + "".join(fingers) + "</body>")
+            f'{hand_contents_xml(g, cfg)}</body>')
 
 
-def _actuators_xml(cfg: SimConfig) -> str:
+def finger_actuators_xml(cfg: SimConfig) -> str:
     f = cfg.grip_force_n
     return "".join(f'<position name="finger_{s}" joint="finger_{s}" kp="{_FINGER_KP}" forcerange="{-f} {f}"/>'
                    for s in ("left", "right"))
@@ -113,11 +125,19 @@ def _fixture_xml(f: Fixture, friction: str) -> str:
             f'{contact} rgba="{f.rgba}"/>')
 
 
-def scene_xml(layout: Layout, gripper: Gripper = FRANKA_HAND, cfg: SimConfig | None = None,
-              fixtures: tuple[Fixture, ...] = ()) -> tuple[str, list[float]]:
-    """MJCF text of the layout's scene (with static `fixtures`) and the object masses [kg]
-    (Layout.objects order)."""
-    cfg = cfg or SimConfig()
+@dataclass(frozen=True)
+class WorldXml:
+    """The static part and the objects of a scene as MJCF fragments, and the box they span."""
+
+    assets: str  # the objects' convex pieces
+    bodies: str  # light, table, fixtures and object bodies (children of <worldbody>)
+    masses_kg: list[float]  # per Layout.objects index
+    lo_world: np.ndarray  # (3,) [m] corner of the objects' and fixtures' box (zeros when there are none)
+    hi_world: np.ndarray  # (3,)
+
+
+def world_xml(layout: Layout, cfg: SimConfig, fixtures: tuple[Fixture, ...] = ()) -> WorldXml:
+    """Table (0.5 m beyond the objects and fixtures on every side, top at z = 0), fixtures and objects."""
     fr = f"{cfg.friction} {cfg.torsional_friction_m} 0.0001"
     assets, bodies, masses = [], [], []
     lo = np.full(3, np.inf)
@@ -142,28 +162,47 @@ def scene_xml(layout: Layout, gripper: Gripper = FRANKA_HAND, cfg: SimConfig | N
     for f in fixtures:
         lo, hi = np.minimum(lo, f.center_world - f.half_size_m), np.maximum(hi, f.center_world + f.half_size_m)
     some = bool(len(layout.objects) or fixtures)
-    center = (lo + hi) / 2 if some else np.zeros(3)
+    lo, hi = (lo, hi) if some else (np.zeros(3), np.zeros(3))
+    center = (lo + hi) / 2
     half = np.maximum((hi - lo)[:2] / 2 + 0.5, 0.5) if some else np.array([1.0, 1.0])
     table = (f'<geom name="table" type="box" size="{half[0]:.4g} {half[1]:.4g} 0.02" '
              f'pos="{center[0]:.4g} {center[1]:.4g} -0.02" condim="4" friction="{fr}" rgba="0.6 0.45 0.3 1"/>')
-    xml = (f'<mujoco model="{layout.key}"><compiler angle="radian" autolimits="true"/>'
-           f'<option timestep="{cfg.timestep_s}" cone="elliptic" impratio="10" integrator="implicitfast"/>'
-           f'<asset>{"".join(assets)}</asset>'
-           f'<worldbody><light pos="0 0 3" dir="0 0 -1"/>{table}{"".join(_fixture_xml(f, fr) for f in fixtures)}'
-           f'{"".join(bodies)}{_hand_xml(gripper, cfg)}</worldbody>'
-           f'<contact><exclude body1="finger_left" body2="finger_right"/></contact>'
-           f'<equality><weld body1="hand_target" body2="hand" relpose="0 0 0 1 0 0 0" solref="{_WELD_SOLREF}"/>'
-           f'</equality>'
-           f'<actuator>{_actuators_xml(cfg)}</actuator></mujoco>')
-    return xml, masses
+    static = f'<light pos="0 0 3" dir="0 0 -1"/>{table}{"".join(_fixture_xml(f, fr) for f in fixtures)}'
+    return WorldXml("".join(assets), static + "".join(bodies), masses, lo, hi)
+
+
+def mjcf(name: str, cfg: SimConfig, assets: str, worldbody: str, actuators: str, extra: str = "") -> str:
+    """A whole MJCF document with the simulator's options; `extra`: <contact>/<equality> sections."""
+    return (f'<mujoco model="{name}"><compiler angle="radian" autolimits="true"/>'
+            f'<option timestep="{cfg.timestep_s}" cone="elliptic" impratio="10" integrator="implicitfast"/>'
+            f'<asset>{assets}</asset><worldbody>{worldbody}</worldbody>{extra}'
+            f'<actuator>{actuators}</actuator></mujoco>')
+
+
+def scene_xml(layout: Layout, gripper: Gripper = FRANKA_HAND, cfg: SimConfig | None = None,
+              fixtures: tuple[Fixture, ...] = ()) -> tuple[str, list[float]]:
+    """MJCF text of the layout's scene with the floating hand (and static `fixtures`) and the object
+    masses [kg] (Layout.objects order)."""
+    cfg = cfg or SimConfig()
+    w = world_xml(layout, cfg, fixtures)
+    extra = (f'<contact><exclude body1="finger_left" body2="finger_right"/></contact>'
+             f'<equality><weld body1="hand_target" body2="hand" relpose="0 0 0 1 0 0 0" solref="{_WELD_SOLREF}"/>'
+             f'</equality>')
+    return mjcf(layout.key, cfg, w.assets, w.bodies + _hand_xml(gripper, cfg), finger_actuators_xml(cfg), extra), \
+        w.masses_kg
 
 
 def build_scene(layout: Layout, gripper: Gripper = FRANKA_HAND, cfg: SimConfig | None = None,
-                fixtures: tuple[Fixture, ...] = ()) -> SimScene:
-    """Compile the layout's scene (see `scene_xml`)."""
+                fixtures: tuple[Fixture, ...] = (), arm: str = "none") -> SimScene:
+    """Compile the layout's scene (see `scene_xml`); `arm` other than "none": the hand on a Panda arm
+    whose joint paths that IK method finds (see `bopask.sim.arm.build_arm_scene`)."""
     import mujoco
 
     cfg = cfg or SimConfig()
+    if arm != "none":
+        from bopask.sim.arm import build_arm_scene
+
+        return build_arm_scene(layout, gripper, cfg, fixtures, arm)
     xml, masses = scene_xml(layout, gripper, cfg, fixtures)
     model = mujoco.MjModel.from_xml_string(xml)
     data = mujoco.MjData(model)

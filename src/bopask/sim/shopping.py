@@ -195,7 +195,12 @@ def carry_to(scene: SimScene, index: int, goal_xy: np.ndarray, floor_m: float) -
     safe = _tops_m(scene, index) + CARRY_CLEARANCE_M
     path = np.array([[*bottom[:2], max(safe, bottom[2])], [*goal_xy, safe],
                      [*goal_xy, floor_m + scene.cfg.release_clearance_m]])
-    return carry_and_release(scene, index, g, path)
+    from bopask.sim.arm_drive import Unreachable
+
+    try:
+        return carry_and_release(scene, index, g, path)
+    except Unreachable:
+        return False
 
 
 def standing_at(scene: SimScene, index: int, lo_xy: np.ndarray, hi_xy: np.ndarray) -> bool:
@@ -212,14 +217,15 @@ def standing_at(scene: SimScene, index: int, lo_xy: np.ndarray, hi_xy: np.ndarra
 
 
 def run_shopping(seed: int = 0, n_items: int = 3, cfg: SimConfig | None = None,
-                 gripper: Gripper = FRANKA_HAND) -> list[ItemOutcome]:
-    """Both phases of the scenario drawn with seed, in one continuous simulation (see module doc)."""
+                 gripper: Gripper = FRANKA_HAND, arm: str = "none") -> list[ItemOutcome]:
+    """Both phases of the scenario drawn with seed, in one continuous simulation (see module doc);
+    `arm`: the hand floating ("none") or on a Panda arm (see `bopask.sim.scene.build_scene`)."""
     from bopask.sim import hand
     from bopask.sim.scene import build_scene
 
     cfg = cfg or SimConfig()
     layout, roles, shelves = shopping_layout(seed, n_items)
-    scene = build_scene(layout, gripper, cfg, fixtures())
+    scene = build_scene(layout, gripper, cfg, fixtures(), arm)
     hand.reset(scene)
     hand.step(scene, cfg.settle_s)
     (bx, by), (ix, iy) = BASKET_CENTER_M, BASKET_INNER_M

@@ -8,18 +8,21 @@ import numpy as np
 
 from bopask.grasp.types import Grasp
 from bopask.sim import hand
+from bopask.sim.arm_drive import Unreachable
 from bopask.sim.scene import SimScene
 
 
 @dataclass(frozen=True)
 class GraspTrial:
     """Outcome of one grasp trial. `success`: both fingers still touch the object after the shake,
-    and the object rose at least half the lift height."""
+    and the object rose at least half the lift height. `reachable` False: an arm could not follow the
+    motion (IK failed) and the trial stopped there."""
 
     success: bool
     lifted_m: float  # rise of the object's origin from rest to the end [m]
     finger_contacts: int  # fingers (0–2) touching the object at the end
     opening_m: float  # finger opening at the end [m] (≈ 0: closed on air)
+    reachable: bool = True
 
 
 def shake_positions(p0: np.ndarray, amplitude_m: float, hz: float, cycles: int, dt_s: float) -> np.ndarray:
@@ -66,9 +69,13 @@ def grasp_trial(scene: SimScene, obj_index: int, grasp: Grasp) -> GraspTrial:
     settle(scene)
     body = scene.object_body_ids[obj_index]
     z0 = float(scene.data.xpos[body][2])
-    grasp_and_lift(scene, grasp)
-    hand.follow(scene, shake_positions(hand.hand_position(scene), cfg.shake_amplitude_m, cfg.shake_hz,
-                                       cfg.shake_cycles, cfg.timestep_s))
+    try:
+        grasp_and_lift(scene, grasp)
+        hand.follow(scene, shake_positions(hand.hand_position(scene), cfg.shake_amplitude_m, cfg.shake_hz,
+                                           cfg.shake_cycles, cfg.timestep_s))
+    except Unreachable:
+        lifted = float(scene.data.xpos[body][2]) - z0
+        return GraspTrial(False, lifted, held(scene, obj_index), finger_opening_m(scene), reachable=False)
     hand.step(scene, cfg.hold_s)
     lifted = float(scene.data.xpos[body][2]) - z0
     n = held(scene, obj_index)

@@ -8,6 +8,9 @@ Layout written under `cfg.out` (BOP's, classic single-sensor):
       ({im_id:06d}_{gt_idx:06d}.png, uint8 0/255), scene_camera.json (cam_K, depth_scale, cam_R_w2c,
       cam_t_w2c [mm]), scene_gt.json (cam_R_m2c, cam_t_m2c [mm], obj_id), scene_gt_info.json
 World frame of cam_R_w2c / cam_t_w2c: z up, table top at z = 0, origin at the table's centre.
+A fraction `clutter` of the scenes is packed tightly (`placement.place_cluttered`): scene s is cluttered
+when floor((s + 1)·clutter) > floor(s·clutter), so that the default 0.5 clutters scenes 1, 3, 5, ... and
+any two consecutive scenes include one cluttered; the other scenes are placed loosely (`place_objects`).
 The same configuration writes byte-identical files: one generator per scene from (seed, scene_id).
 """
 
@@ -34,7 +37,7 @@ from bopask.synth.catalogue import CATALOGUE
 from bopask.synth.gt_info import gt_info_entry
 from bopask.synth.meshes import SynthModel, make_model
 from bopask.synth.models_info import models_info, objects_json
-from bopask.synth.placement import TABLE_SIZE_M, choose_objects, place_objects
+from bopask.synth.placement import TABLE_SIZE_M, choose_objects, place_cluttered, place_objects
 from bopask.synth.shading import in_shadow, shade
 
 LIGHT_ELEVATION_DEG = (45.0, 80.0)
@@ -55,6 +58,11 @@ class SynthConfig:
     height: int = 480
     depth_noise_m: float = 0.0  # σ of additive Gaussian depth noise [m]; 0 = exact depth
     split: str = "test"
+    clutter: float = 0.5  # fraction of scenes packed tightly (5–15 mm gaps, a box hemmed in)
+
+    def is_cluttered(self, scene_id: int) -> bool:
+        """Whether scene `scene_id` is packed tightly (the fraction `clutter`, spread evenly over the ids)."""
+        return int(np.floor((scene_id + 1) * self.clutter)) > int(np.floor(scene_id * self.clutter))
 
     def validate(self) -> None:
         """Raise InputError naming the bad option."""
@@ -65,6 +73,8 @@ class SynthConfig:
             raise InputError(f"image size must be at least 16x16 px, got {self.width}x{self.height}")
         if not (np.isfinite(self.depth_noise_m) and self.depth_noise_m >= 0):
             raise InputError(f"--noise-mm must be finite and non-negative, got {self.depth_noise_m * 1e3}")
+        if not (0.0 <= self.clutter <= 1.0):
+            raise InputError(f"--clutter must be a fraction between 0 and 1, got {self.clutter}")
         if not self.split or "/" in self.split:
             raise InputError(f"--split must be a folder name, got {self.split!r}")
 
@@ -104,13 +114,14 @@ def _write_scene(cfg: SynthConfig, scene_id: int, models: dict[int, SynthModel])
     rng = np.random.default_rng([cfg.seed, scene_id])
     # Noise has its own stream, so that noisy and exact trees share every pose and image but depth.
     noise_rng = np.random.default_rng([cfg.seed, scene_id, 1])
-    places = place_objects(rng, models, choose_objects(rng, len(models), cfg.objects))
+    place = place_cluttered if cfg.is_cluttered(scene_id) else place_objects
+    places = place(rng, models, choose_objects(rng, len(models), cfg.objects))
     center = np.mean([p.T_world_from_model[:3, 3] for p in places], axis=0) * [1, 1, 0] + [0, 0, TARGET_HEIGHT_M]
     el, az = np.deg2rad(rng.uniform(*LIGHT_ELEVATION_DEG)), rng.uniform(0, 2 * np.pi)
     light_world = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
     table_v, table_f = _table_mesh()
     K = intrinsics(cfg.width, cfg.height)
-    sdir = cfg.out / cfg.split / f"{scene_id:06d}"
+    sdir = Path(cfg.out) / cfg.split / f"{scene_id:06d}"
     cams, gts, infos, targets = {}, {}, {}, []
     for im_id in range(cfg.frames):
         R_w2c, t_w2c = _Rt_mm(sample_camera(rng, center))

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bopask.errors import FrameSkipped, InputError
 from bopask.geometry import transform_directions, transform_points
 from bopask.io.capture import Capture
 from bopask.perception.cloud import VOXEL_M, depth_to_cloud, estimate_normals, remove_outliers, voxel_down
@@ -19,14 +20,21 @@ MIN_OBJECT_POINTS = 10
 
 
 def capture_world(capture: Capture, seed: int = 0, cfg: PlaneConfig | None = None) -> WorldEstimate:
-    """The world frame of a capture: its support plane, with the instance mask (when any) as object pixels."""
-    return world_from_depth(capture.depth_m, capture.K, object_mask=capture.instance_mask, seed=seed, cfg=cfg)
+    """The world frame of a capture: its support plane, with the instance mask (when any) as object pixels.
+
+    Raises InputError naming the depth file when no support plane is found (a capture has one view only).
+    """
+    try:
+        return world_from_depth(capture.depth_m, capture.K, object_mask=capture.instance_mask, seed=seed, cfg=cfg)
+    except FrameSkipped as e:
+        raise InputError(e.message, capture.depth_path or capture.path) from None
 
 
 def capture_layout(capture: Capture, seed: int = 0, cfg: PlaneConfig | None = None) -> Layout:
     """One-view Layout of a capture; without a mask.png it has no objects but a world frame all the same.
 
-    Raises FrameSkipped when no support plane is found.
+    Raises InputError when no support plane is found, or when mask.png is given but none of its
+    instances has MIN_OBJECT_POINTS valid depth points.
     """
     est = capture_world(capture, seed, cfg)
     T_wc = est.T_world_from_cam
@@ -43,6 +51,10 @@ def capture_layout(capture: Capture, seed: int = 0, cfg: PlaneConfig | None = No
         gt_idx_of[len(objects)] = 0
         objects.append(SceneObject(iid, 0, np.eye(4), None, transform_points(T_wc, pts),
                                    transform_directions(T_wc, nrm), capture.labels.get(iid)))
+    if capture.instance_mask is not None and not objects:
+        what = f"no instance among {skipped} has {MIN_OBJECT_POINTS} valid depth points" if skipped else \
+            "holds no instance id (all 0)"
+        raise InputError(what, capture.path / "mask.png")
     scene_cam = voxel_down(depth_to_cloud(capture.depth_m, capture.K)[0], VOXEL_M)
     view = View(0, capture.K, capture.width, capture.height, T_wc, gt_idx_of, None)
     meta = {"world": est.to_json(), "residual_m": est.residual_m, "inliers": est.inliers,

@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bopask.errors import FrameSkipped
+from bopask.errors import FrameSkipped, InputError
 from bopask.geometry import box_corners, invert_T, make_T, transform_points
-from bopask.io.bop import BopDataset, Frame, T_world_from_cam
+from bopask.io.bop import BopDataset, Frame, T_world_from_cam, frame_key
 from bopask.io.models import ModelInfo, ModelSet
 from bopask.perception.cloud import VOXEL_M, fuse_views
 from bopask.perception.masks import frame_masks, has_model
@@ -177,14 +177,28 @@ def _world_of_group(g: _Group, models: ModelSet, cfg: LayoutConfig
 
 
 def _usable_frames(ds: BopDataset, split: str, scene_id: int, frames: list[int] | None,
-                   skipped: list[FrameSkipped] | None) -> tuple[list[Frame], dict[int, list[int]]]:
-    """Frames with at least one GT instance that has a model, and the model-less object ids per frame."""
+                   skipped: list[FrameSkipped] | None, check_images: bool = False
+                   ) -> tuple[list[Frame], dict[int, list[int]]]:
+    """Frames with at least one GT instance that has a model, and the model-less object ids per frame.
+
+    A malformed scene file raises InputError; a frame whose own entries (or, with check_images, image
+    files) are malformed is appended to `skipped` with the error line as its reason (raised without it).
+    """
     sc = ds.scene(split, scene_id)
+    sc.load()
     models = ds.models
     ids = sc.im_ids if frames is None else [i for i in sc.im_ids if i in set(frames)]
     usable, missing = [], {}
     for im in ids:
-        fr = sc.frame(im)
+        try:
+            fr = sc.frame(im)
+            if check_images:
+                fr.check()
+        except InputError as e:
+            if skipped is None:
+                raise
+            skipped.append(FrameSkipped(e.line(), frame_key(ds.name, split, sc.sensor, scene_id, im)))
+            continue
         lost = sorted({i.obj_id for i in fr.instances if not has_model(models, i.obj_id)})
         if lost:
             missing[im] = lost
@@ -211,12 +225,13 @@ def scene_layouts(ds: BopDataset, split: str, scene_id: int, cfg: LayoutConfig |
                   frames: list[int] | None = None, skipped: list[FrameSkipped] | None = None) -> list[Layout]:
     """The static layouts of one BOP scene (optionally only the frames `frames`), each with its world frame.
 
-    Frames without any GT instance that has a model, or that cannot get a world frame, are appended to
-    `skipped` (when given) as FrameSkipped naming the frame and the reason.
+    Frames without any GT instance that has a model, with malformed entries or image files (`Frame.check`),
+    or that cannot get a world frame, are appended to `skipped` (when given) as FrameSkipped naming the
+    frame and the reason; a malformed scene file raises InputError.
     """
     cfg = cfg or LayoutConfig()
     models = ds.models
-    usable, missing = _usable_frames(ds, split, scene_id, frames, skipped)
+    usable, missing = _usable_frames(ds, split, scene_id, frames, skipped, check_images=True)
     out = []
     for g in _group_frames(usable, models, cfg):
         try:
