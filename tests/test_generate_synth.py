@@ -71,10 +71,9 @@ def _kabsch(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
 
 
 def test_pose_corners_are_projected_model_boxes(out_a: Path, synth_root: Path) -> None:
-    """Corners are the model box under the GT pose, or, for a symmetric model, under a pose that differs
-    from the GT by one of its models_info symmetries and lines up at least as well with the camera."""
+    """Corners are the models_info box under the frame's GT pose (read from the raw files), in SPEC order."""
     info = json.loads((synth_root / "models" / "models_info.json").read_text())
-    n = n_sym = 0
+    n = 0
     for r in records(out_a):
         if r["type"] != "pose":
             continue
@@ -89,28 +88,12 @@ def test_pose_corners_are_projected_model_boxes(out_a: Path, synth_root: Path) -
                                [(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1])]])
         T_gt = T_from(g["cam_R_m2c"], g["cam_t_m2c"])
         got = np.array(r["target"]["corners_cam"])
-        D = np.linalg.inv(T_gt) @ _kabsch(corners_mm / 1000, got)  # model-frame transform GT → asked pose
-        assert np.allclose(got, (corners_mm / 1000) @ (T_gt @ D)[:3, :3].T + (T_gt @ D)[:3, 3], atol=1e-5)
-        syms = [np.eye(4)]
-        for x in mi.get("symmetries_discrete", []):
-            S = np.reshape(np.asarray(x, float), (4, 4)).copy()
-            S[:3, 3] /= 1000
-            syms.append(S)
-        conts = mi.get("symmetries_continuous", [])
-
-        def is_turn(E: np.ndarray, c: dict) -> bool:
-            ax, o = np.asarray(c["axis"], float), np.asarray(c["offset"], float) / 1000
-            return np.allclose(E[:3, :3] @ ax, ax, atol=1e-6) and np.allclose(E[:3, 3], o - E[:3, :3] @ o, atol=1e-6)
-
-        ok = any(np.allclose(D, S, atol=1e-6) or any(is_turn(np.linalg.inv(S) @ D, c) for c in conts) for S in syms)
-        assert ok, (r["id"], "the asked pose is not a symmetry of the GT pose")
-        n_sym += not np.allclose(D, np.eye(4), atol=1e-6)
-        assert np.trace((T_gt @ D)[:3, :3]) >= np.trace(T_gt[:3, :3]) - 1e-9
+        assert np.allclose(got, (corners_mm / 1000) @ T_gt[:3, :3].T + T_gt[:3, 3], atol=1e-6)
         assert np.allclose(r["target"]["corners_2d"], proj(K, got), atol=1e-2)
         assert r["answer"] == '{"bbox": [' + ", ".join(
             f"[{int(np.rint(u))}, {int(np.rint(v))}]" for u, v in r["target"]["corners_2d"]) + "]}"
         n += 1
-    assert n >= 6 and n_sym >= 1
+    assert n >= 6
 
 
 def test_grasp_points_and_paths_are_projections(out_a: Path, synth_root: Path) -> None:

@@ -52,7 +52,7 @@ def pose_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cach
                notes: list[str]) -> list[Item]:
     out = []
     for k in np.flatnonzero(f.askable):
-        c_cam = f.corners_cam(int(k))
+        c_cam = f.corners_cam(int(k), cfg.pose_canonical_symmetry)
         uv = project(c_cam, f.view.K)
         if not f.inside(uv):
             notes.append("pose: box corners outside the image")

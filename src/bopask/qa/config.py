@@ -32,6 +32,8 @@ class GenerateConfig:
     max_rearrangement: int = 2
     max_spatial: int = 6
     max_depth: int = 4
+    # Pose answers under the GT pose (SPEC); True: a symmetric object's canonical equivalent pose instead.
+    pose_canonical_symmetry: bool = False
     grasp_top_k: int = 5  # best grasps tried per object, the first whose points lie in the image is asked
     relations: RelationConfig = field(default_factory=RelationConfig)
     use_given_world: bool = True  # cam_R_w2c/cam_t_w2c where the dataset gives them, else estimated

@@ -55,16 +55,21 @@ class ViewFacts:
         W, H = self.size
         return bool(np.all(np.isfinite(uv)) and np.all((uv >= 0) & (uv <= [W, H])))
 
-    def corners_cam(self, k: int) -> np.ndarray:
+    def corners_cam(self, k: int, canonical_symmetry: bool = False) -> np.ndarray:
         """The 8 SPEC-ordered corners (8, 3) [m] of object k's model box (capture: its upright box) in the camera.
 
-        A symmetric model's box is taken under its canonical symmetry-equivalent pose (`qa.symmetry`).
+        Under the frame's GT pose, as SPEC defines them; with `canonical_symmetry`, a symmetric model's box
+        is taken under its canonical symmetry-equivalent pose instead (`qa.symmetry`).
         """
         o = self.layout.objects[self.index[k]]
         T_cam_from_world = self.view.T_cam_from_world
         if o.model is not None:
-            info = o.model.info
-            return canonical_corners(T_cam_from_world @ self.T_world_from_model[k], info)
+            T_cam_from_model = T_cam_from_world @ self.T_world_from_model[k]
+            if self.view.frame is not None:  # exactly the stored GT pose, not its round trip through the world
+                T_cam_from_model = self.view.frame.instances[int(self.gt_idx[k])].T_cam_from_model
+            if canonical_symmetry:
+                return canonical_corners(T_cam_from_model, o.model.info)
+            return transform_points(T_cam_from_model, box_corners(o.model.info.bbox_min_m, o.model.info.bbox_size_m))
         T_world_from_box, bmin, bsize = upright_box(o.vertices_world())
         return transform_points(T_cam_from_world @ T_world_from_box, box_corners(bmin, bsize))
 
