@@ -74,6 +74,26 @@ def main() -> None:
             ts.append(time.perf_counter() - t)
         print(f"per LM-O model ({len(ts)} models, surface sampling + sampler, cached afterwards): median "
               f"{statistics.median(ts):.2f} s, max {max(ts):.2f} s")
+        # What `generate` pays per object once the model's grasps are cached: transform, table, scores,
+        # exact mesh collisions with the neighbours, NMS (LM-O frame 3, a fresh layout each time).
+        from bopask.grasp.api import object_grasps
+        from bopask.scene import layout_from_frame
+        from bopask.world.plane import world_from_depth
+
+        fr = ds.scene("test", 2).frame(3)
+        T_wc = world_from_depth(fr.depth_m(), fr.camera.K).T_world_from_cam
+        lay = layout_from_frame(fr, ds.models, T_wc, "depth")
+        for i in range(len(lay.objects)):
+            object_grasps(lay, i)  # warm the model caches
+        per = []
+        for _ in range(3):
+            lay = layout_from_frame(fr, ds.models, T_wc, "depth")
+            for i in range(len(lay.objects)):
+                t = time.perf_counter()
+                object_grasps(lay, i)
+                per.append(time.perf_counter() - t)
+        print(f"object_grasps on a cached model (LM-O frame 3, {len(lay.objects)} objects): median "
+              f"{1e3 * statistics.median(per):.1f} ms, max {1e3 * max(per):.1f} ms per object")
 
 
 if __name__ == "__main__":

@@ -4,11 +4,19 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 import trimesh
 
 from bopask.geometry import transform_points
-from bopask.grasp.api import GraspConfig, colliding_objects, grasp_candidates, object_grasps
+from bopask.grasp.api import (
+    GraspConfig,
+    colliding_objects,
+    colliding_objects_batch,
+    grasp_candidates,
+    object_grasps,
+)
+from bopask.grasp.nms import suppressed
 from bopask.io.bop import BopDataset
 from bopask.scene import layout_from_frame
 from test_grasp_truth import Truth, assert_rates, gripper_lattice, summarise
@@ -41,14 +49,20 @@ def test_lmo_candidates_and_blockers_are_consistent(lmo_layout) -> None:
     cands = grasp_candidates(lay, i)
     free = object_grasps(lay, i, cfg=GraspConfig(top_k=len(cands)))
     assert [g.score for g in cands] == sorted((g.score for g in cands), reverse=True)
-    blocked = [g for g in cands if colliding_objects(lay, i, g)]
-    assert len(free) == len(cands) - len(blocked)
-    # Each reported blocker truly meets the gripper: some point of its boxes is inside that mesh or within
-    # 4 mm of it (the collision test works on surface samples a few mm apart).
+    hits = colliding_objects_batch(lay, i, cands)
+    assert hits == [colliding_objects(lay, i, g) for g in cands]
+    assert all(colliding_objects(lay, i, g) == [] for g in free)
+    # NMS among the free grasps: every free candidate is one of them or suppressed by a better one.
+    T_free = np.stack([g.T_world_from_grasp for g in free])
+    for g, h in zip(cands, hits, strict=True):
+        if not h:
+            near = suppressed(T_free, g.T_world_from_grasp[None], 0.03, 30.0)[0]
+            assert near and max(f.score for f in free) >= g.score
+    # Each reported blocker truly meets the gripper: some point of a 3 mm lattice filling its boxes is inside
+    # that mesh or within 1 mm (the test's tolerance) + 2.6 mm (the lattice's half cell diagonal) of it.
+    blocked = [(g, h) for g, h in zip(cands, hits, strict=True) if h]
     assert blocked
-    for g in blocked[:5]:
+    for g, h in blocked[:6]:
         lat = gripper_lattice(g.T_world_from_grasp, g.width_m)
-        for j in colliding_objects(lay, i, g):
-            assert truth.inside(j, lat).any() or truth.distance(j, lat).min() < 0.004
-
-
+        for j in h:
+            assert truth.inside(j, lat).any() or truth.distance(j, lat).min() < 0.0037

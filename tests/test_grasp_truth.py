@@ -8,7 +8,7 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from bopask.geometry import transform_points
-from bopask.grasp.api import GraspConfig, object_grasps
+from bopask.grasp.api import GraspConfig, grasp_candidates, object_grasps
 from bopask.grasp.force_closure import friction_cone_margin
 from bopask.grasp.gripper import FRANKA_HAND, gripper_boxes
 
@@ -83,6 +83,17 @@ def fits_gripper(mesh: trimesh.Trimesh) -> bool:
     return bool(widths.min() <= GRIPPER.max_width_m - 2 * GRIPPER.clearance_m)
 
 
+def boxed_in(layout, truth: Truth, i: int, cfg: GraspConfig) -> bool:
+    """Every grasp candidate of object i truly meets another mesh: a point of its 3 mm lattice is inside
+    one or within 1 mm (the collision tolerance) + 2.6 mm (the lattice's half cell diagonal) of it."""
+    for g in grasp_candidates(layout, i, GRIPPER, cfg):
+        lat = gripper_lattice(g.T_world_from_grasp, g.width_m)
+        if not any(truth.inside(j, lat).any() or truth.distance(j, lat).min() < 0.0037
+                   for j in range(len(truth.meshes)) if j != i):
+            return False
+    return True
+
+
 def summarise(layout, truth: Truth, cfg: GraspConfig, table_z: float = 0.0) -> tuple[dict, list[int]]:
     total = {"n": 0, "contacts": 0, "force_closure": 0, "object_free": 0, "table_free": 0}
     missing = []
@@ -90,14 +101,14 @@ def summarise(layout, truth: Truth, cfg: GraspConfig, table_z: float = 0.0) -> t
         gs = object_grasps(layout, i, GRIPPER, cfg)
         for k, v in check(truth, i, gs, table_z).items():
             total[k] += v
-        if not gs and fits_gripper(truth.meshes[i]):
+        if not gs and fits_gripper(truth.meshes[i]) and not boxed_in(layout, truth, i, cfg):
             missing.append(layout.objects[i].obj_id)
     return total, missing
 
 
-def assert_rates(total: dict, rate: float = 0.95) -> None:
+def assert_rates(total: dict, rate: float = 0.98, free_rate: float = 1.0) -> None:
+    """At least `rate` of the grasps have both contacts on the mesh and pass its friction cone; at least
+    `free_rate` (meshes: all) meet no other mesh and stay above the table."""
     assert total["n"] > 0
-    for k in ("contacts", "force_closure", "object_free", "table_free"):
-        assert total[k] >= rate * total["n"], (k, total)
-
-
+    for k, r in (("contacts", rate), ("force_closure", rate), ("object_free", free_rate), ("table_free", free_rate)):
+        assert total[k] >= r * total["n"], (k, total)

@@ -7,17 +7,18 @@ a single-view completion of the hidden side (`single_view`). World frame z-up, t
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
 
-from bopask.geometry import transform_points
-from bopask.grasp.collision import box_hits, crop_near, lowest_z
-from bopask.grasp.gripper import FRANKA_HAND, Gripper
-from bopask.grasp.nms import nms
-from bopask.grasp.sampler import GraspSet, SamplerParams, sample_grasps
+from bopask.geometry import invert_T, transform_points
+from bopask.grasp.collision import box_hits, crop_near, gripper_reach_m, lowest_z
+from bopask.grasp.gripper import FRANKA_HAND, Gripper, gripper_boxes
+from bopask.grasp.mesh_collision import MeshCollider
+from bopask.grasp.nms import nms, suppressed
+from bopask.grasp.sampler import GraspSet, SamplerParams, edge_flags, sample_grasps
 from bopask.grasp.single_view import complete_object
 from bopask.grasp.types import Grasp
 from bopask.scene import Layout, SceneObject
@@ -35,6 +36,7 @@ class GraspConfig(SamplerParams):
     n_points: int = 2000  # surface samples of a mesh for pairing
     n_collision_points: int = 5000  # denser surface samples of a mesh for collision tests
     table_clearance_m: float = 0.002  # lowest gripper point at least this above the table
+    collision_tol_m: float = 0.001  # mesh tests may report boxes this close to a neighbour as hits
     prefer_above: float = 0.3  # score weight of approaching downwards
     prefer_camera: float = 0.2  # score weight of approaching along the camera's line of sight
     seed: int = 0
@@ -44,11 +46,15 @@ class GraspConfig(SamplerParams):
 
 
 NORMAL_RADIUS_M = 0.006  # mesh normals are averaged over this radius: scanned facets are noisy, box corners sharp
+CHECK_RADIUS_M = 0.003  # ... and over this one too: contacts must pass the cone test with both (edges disagree)
+EDGE_RADIUS_M = 0.004  # a sample is at an edge when a facet this close turns more than EDGE_ANGLE_DEG away
+EDGE_ANGLE_DEG = 45.0
 
 
-def model_surface_samples(obj: SceneObject, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Surface samples (n, 3) [m] of a mesh in its model frame and unit normals (n, 3): face normals
-    averaged over NORMAL_RADIUS_M of surface (exact on flat faces, smoothed on scanned ones). Cached on the model."""
+def _surface(obj: SceneObject, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Surface samples (n, 3) [m, model frame] with unit normals averaged over NORMAL_RADIUS_M and over
+    CHECK_RADIUS_M of surface (n, 3) each, and edge flags (n,) bool (facets facing the opposite way, the
+    far side of a thin wall, do not count). Cached on the model."""
     assert obj.model is not None
     key = ("grasp_surface", n, seed)
     if key not in obj.model._cache:
@@ -57,11 +63,22 @@ def model_surface_samples(obj: SceneObject, n: int, seed: int) -> tuple[np.ndarr
         dense, dface = trimesh.sample.sample_surface(mesh, 8 * n, seed=seed + 1)
         dist, idx = cKDTree(dense).query(p, k=64, distance_upper_bound=NORMAL_RADIUS_M)
         fn = np.asarray(mesh.face_normals)
-        w = np.isfinite(dist)
-        nb = fn[dface[np.where(w, idx, 0)]] * w[..., None]
-        nrm = nb.sum(1) + fn[face]
-        obj.model._cache[key] = (np.asarray(p), nrm / np.linalg.norm(nrm, axis=1, keepdims=True))
+        out = []
+        for radius in (NORMAL_RADIUS_M, CHECK_RADIUS_M):
+            w = dist <= radius
+            nrm = (fn[dface[np.where(w, idx, 0)]] * w[..., None]).sum(1) + fn[face]
+            out.append(nrm / np.linalg.norm(nrm, axis=1, keepdims=True))
+        dots = np.einsum("nki,ni->nk", fn[dface[np.where(np.isfinite(dist), idx, 0)]], out[0])
+        turned = (dist <= EDGE_RADIUS_M) & (dots > -0.5) & (dots < np.cos(np.deg2rad(EDGE_ANGLE_DEG)))
+        obj.model._cache[key] = (np.asarray(p), out[0], out[1], turned.any(1))
     return obj.model._cache[key]
+
+
+def model_surface_samples(obj: SceneObject, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Surface samples (n, 3) [m] of a mesh in its model frame and unit normals (n, 3): face normals
+    averaged over NORMAL_RADIUS_M of surface (exact on flat faces, smoothed on scanned ones). Cached on the model."""
+    p, nrm, _, _ = _surface(obj, n, seed)
+    return p, nrm
 
 
 def _viewpoint(layout: Layout) -> np.ndarray | None:
@@ -96,13 +113,16 @@ def _local_grasps(layout: Layout, obj: SceneObject, gripper: Gripper, cfg: Grasp
     if obj.model is not None:
         key = ("grasp_set", gripper, params, cfg.n_points, cfg.seed)
         if key not in obj.model._cache:
-            p, n = model_surface_samples(obj, cfg.n_points, cfg.seed)
-            obj.model._cache[key] = sample_grasps(p, n, gripper, params, np.random.default_rng([cfg.seed, obj.obj_id]))
+            p, n, n_check, edge = _surface(obj, cfg.n_points, cfg.seed)
+            obj.model._cache[key] = sample_grasps(p, n, gripper, params, np.random.default_rng([cfg.seed, obj.obj_id]),
+                                                  pair_points=~edge, check_normals=n_check, edge_points=edge)
         return obj.model._cache[key].transformed(obj.T_world_from_model)
     cloud = _capture_cloud(layout, obj)
     if len(cloud.points) < 10:
         return GraspSet(np.zeros((0, 4, 4)), np.zeros(0), np.zeros((0, 2, 3)), np.zeros((0, 2, 3)), np.zeros(0))
-    return sample_grasps(cloud.points, cloud.normals, gripper, params, np.random.default_rng([cfg.seed, obj.obj_id]))
+    edge = edge_flags(cloud.points, cloud.normals, EDGE_RADIUS_M, EDGE_ANGLE_DEG)
+    return sample_grasps(cloud.points, cloud.normals, gripper, params, np.random.default_rng([cfg.seed, obj.obj_id]),
+                         pair_points=~edge, edge_points=edge)
 
 
 def approach_preference(T_world_from_grasp: np.ndarray, viewpoint: np.ndarray | None, cfg: GraspConfig
@@ -123,18 +143,46 @@ def _to_grasps(gs: GraspSet, score: np.ndarray) -> list[Grasp]:
             for i in range(len(gs))]
 
 
+def _cached(layout: Layout, obj_index: int, what: str, gripper: Gripper, cfg: GraspConfig, make):
+    """layout.meta cache per object, pose, gripper and config (grasps and blockers of a layout share it)."""
+    obj = layout.objects[obj_index]
+    key = (what, obj.key, np.asarray(obj.T_world_from_model).tobytes(), gripper, replace(cfg, top_k=0))
+    cache = layout.meta.setdefault("grasp_cache", {})
+    if key not in cache:
+        cache[key] = make()
+    return cache[key]
+
+
+def scored_set(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND, cfg: GraspConfig | None = None
+               ) -> tuple[GraspSet, np.ndarray]:
+    """All table-collision-free grasps on object obj_index (world) and their final scores (G,), best
+    first, before NMS and before any test against the other objects."""
+    cfg = cfg or GraspConfig()
+
+    def make() -> tuple[GraspSet, np.ndarray]:
+        gs = _local_grasps(layout, layout.objects[obj_index], gripper, cfg)
+        if len(gs) == 0:
+            return gs, np.zeros(0)
+        free = lowest_z(gs.T_frame_from_grasp, gripper.opening_m(gs.width_m), gripper) >= cfg.table_clearance_m
+        gs = gs.take(np.flatnonzero(free))
+        score = gs.score * approach_preference(gs.T_frame_from_grasp, _viewpoint(layout), cfg)
+        order = np.argsort(-score, kind="stable")
+        return gs.take(order), score[order]
+
+    return _cached(layout, obj_index, "scored", gripper, cfg, make)
+
+
 def candidate_set(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND, cfg: GraspConfig | None = None
                   ) -> tuple[GraspSet, np.ndarray]:
     """`grasp_candidates` as arrays: the GraspSet (world) and final scores (G,), best first."""
     cfg = cfg or GraspConfig()
-    gs = _local_grasps(layout, layout.objects[obj_index], gripper, cfg)
-    if len(gs) == 0:
-        return gs, np.zeros(0)
-    free = lowest_z(gs.T_frame_from_grasp, gripper.opening_m(gs.width_m), gripper) >= cfg.table_clearance_m
-    gs = gs.take(np.flatnonzero(free))
-    score = gs.score * approach_preference(gs.T_frame_from_grasp, _viewpoint(layout), cfg)
-    keep = nms(gs.T_frame_from_grasp, score, cfg.nms_distance_m, cfg.nms_angle_deg)
-    return gs.take(keep), score[keep]
+
+    def make() -> tuple[GraspSet, np.ndarray]:
+        gs, score = scored_set(layout, obj_index, gripper, cfg)
+        keep = nms(gs.T_frame_from_grasp, score, cfg.nms_distance_m, cfg.nms_angle_deg)
+        return gs.take(keep), score[keep]
+
+    return _cached(layout, obj_index, "nms", gripper, cfg, make)
 
 
 def grasp_candidates(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND,
@@ -145,16 +193,66 @@ def grasp_candidates(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_H
     return _to_grasps(gs, score)
 
 
+def _collider(obj: SceneObject) -> MeshCollider:
+    """The object's mesh as a MeshCollider (model frame), cached on the model."""
+    assert obj.model is not None
+    if "grasp_collider" not in obj.model._cache:
+        obj.model._cache["grasp_collider"] = MeshCollider(obj.model.vertices_m, obj.model.faces)
+    return obj.model._cache["grasp_collider"]
+
+
+def _cloud_tree(layout: Layout, obj: SceneObject, cfg: GraspConfig) -> tuple[np.ndarray, cKDTree]:
+    """A mesh-less object's collision points (M, 3) [m, world] and their KD-tree, cached in layout.meta."""
+    cache = layout.meta.setdefault("grasp_cloud_trees", {})
+    if obj.key not in cache:
+        pts = _capture_cloud(layout, obj).points
+        cache[obj.key] = (pts, cKDTree(pts) if len(pts) else None)
+    return cache[obj.key]
+
+
+def _object_radius(layout: Layout, j: int, cfg: GraspConfig) -> tuple[np.ndarray, float]:
+    """Centre (3,) [m, world] and radius [m] of a ball holding object j."""
+    obj = layout.objects[j]
+    if obj.model is not None:
+        lo, hi = obj.model.vertices_m.min(0), obj.model.vertices_m.max(0)
+        return transform_points(obj.T_world_from_model, ((lo + hi) / 2)[None])[0], float(np.linalg.norm(hi - lo) / 2)
+    pts = _cloud_tree(layout, obj, cfg)[0]
+    if len(pts) == 0:
+        return np.zeros(3), -np.inf
+    c = (pts.min(0) + pts.max(0)) / 2
+    return c, float(np.linalg.norm(pts - c, axis=1).max())
+
+
 def _hits_per_object(layout: Layout, obj_index: int, T: np.ndarray, width_m: np.ndarray, gripper: Gripper,
                      cfg: GraspConfig) -> np.ndarray:
-    """(G, n_objects) bool: which other objects each grasp's gripper intersects."""
+    """(G, n_objects) bool: which other objects each grasp's gripper boxes (fingers open, palm, corridor)
+    meet. Meshes are tested exactly (`MeshCollider`, to 1 mm), mesh-less objects by their points."""
     out = np.zeros((len(T), len(layout.objects)), bool)
+    if len(T) == 0:
+        return out
     opening = gripper.opening_m(width_m)
+    c_box, h_box = gripper_boxes(opening, gripper)  # (G, 4, 3) in the grasp frames
+    reach = gripper_reach_m(gripper)
     for j in range(len(layout.objects)):
         if j == obj_index:
             continue
-        pts = crop_near(collision_points_world(layout, j, cfg), T, gripper)
-        out[:, j] = box_hits(T, opening, pts, gripper).any(1)
+        centre, radius = _object_radius(layout, j, cfg)
+        near = np.flatnonzero(np.linalg.norm(T[:, :3, 3] - centre, axis=1) <= reach + radius)
+        if len(near) == 0:
+            continue
+        obj = layout.objects[j]
+        if obj.model is None:
+            pts, tree = _cloud_tree(layout, obj, cfg)
+            if tree is not None:
+                local = crop_near(pts, T[near], gripper, tree)
+                out[near, j] = box_hits(T[near], opening[near], local, gripper).any(1)
+            continue
+        T_mg = invert_T(obj.T_world_from_model) @ T[near]  # (n, 4, 4) model from grasp
+        R = np.repeat(T_mg[:, None, :3, :3], c_box.shape[1], axis=1)  # (n, 4, 3, 3)
+        centres = np.einsum("nij,nbj->nbi", T_mg[:, :3, :3], c_box[near]) + T_mg[:, None, :3, 3]
+        hit = _collider(obj).boxes_hit(R.reshape(-1, 3, 3), centres.reshape(-1, 3), h_box[near].reshape(-1, 3),
+                                       cfg.collision_tol_m)
+        out[near, j] = hit.reshape(len(near), -1).any(1)
     return out
 
 
@@ -162,9 +260,18 @@ def colliding_objects(layout: Layout, obj_index: int, grasp: Grasp, gripper: Gri
                       cfg: GraspConfig | None = None) -> list[int]:
     """Indices into layout.objects of the other objects that the gripper (fingers, palm, approach
     corridor) intersects when it executes `grasp` on object obj_index."""
-    hits = _hits_per_object(layout, obj_index, grasp.T_world_from_grasp[None], np.array([grasp.width_m]),
-                            gripper, cfg or GraspConfig())
-    return [int(j) for j in np.flatnonzero(hits[0])]
+    return colliding_objects_batch(layout, obj_index, [grasp], gripper, cfg)[0]
+
+
+def colliding_objects_batch(layout: Layout, obj_index: int, grasps: list[Grasp], gripper: Gripper = FRANKA_HAND,
+                            cfg: GraspConfig | None = None) -> list[list[int]]:
+    """`colliding_objects` for many grasps at once: per grasp, the sorted indices of the other objects hit."""
+    if not grasps:
+        return []
+    T = np.stack([g.T_world_from_grasp for g in grasps])
+    w = np.array([g.width_m for g in grasps])
+    hits = _hits_per_object(layout, obj_index, T, w, gripper, cfg or GraspConfig())
+    return [[int(j) for j in np.flatnonzero(row)] for row in hits]
 
 
 def _scene_cloud_hits(layout: Layout, obj_index: int, T: np.ndarray, width_m: np.ndarray, gripper: Gripper,
@@ -172,26 +279,46 @@ def _scene_cloud_hits(layout: Layout, obj_index: int, T: np.ndarray, width_m: np
     """(G,) bool: the gripper meets the measured scene cloud (the grasped object and the table excluded)."""
     if layout.scene_points_world is None or len(T) == 0:
         return np.zeros(len(T), bool)
-    pts = crop_near(layout.scene_points_world, T, gripper)
+    if "grasp_scene_tree" not in layout.meta:
+        layout.meta["grasp_scene_tree"] = cKDTree(layout.scene_points_world)
+    pts = crop_near(layout.scene_points_world, T, gripper, layout.meta["grasp_scene_tree"])
     pts = pts[pts[:, 2] > cfg.table_clearance_m + 0.003]  # the table is the plane z = 0, tested exactly
-    own = collision_points_world(layout, obj_index, cfg)
-    if len(pts) and len(own):
-        pts = pts[cKDTree(own).query(pts)[0] > OWN_POINTS_M]
+    obj = layout.objects[obj_index]
+    if len(pts) and obj.model is not None:
+        own = _collider(obj)
+        local = transform_points(invert_T(obj.T_world_from_model), pts)
+        pts = pts[(own.distance(local) > OWN_POINTS_M) & ~own.inside(local)]
+    elif len(pts):
+        tree = _cloud_tree(layout, obj, cfg)[1]
+        if tree is not None:
+            pts = pts[tree.query(pts)[0] > OWN_POINTS_M]
     return box_hits(T, gripper.opening_m(width_m), pts, gripper).any(1)
 
 
 def object_grasps(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND, cfg: GraspConfig | None = None
                   ) -> list[Grasp]:
-    """The best cfg.top_k grasps on object obj_index that collide with nothing: other objects, the table,
-    the scene cloud. Best first; deterministic for cfg.seed."""
+    """The best cfg.top_k grasps on object obj_index that collide with nothing (other objects, the table,
+    the scene cloud), NMS'ed among themselves: a colliding grasp suppresses no free one. Best first;
+    deterministic for cfg.seed."""
     cfg = cfg or GraspConfig()
-    gs, score = candidate_set(layout, obj_index, gripper, cfg)
-    T, w = gs.T_frame_from_grasp, gs.width_m
-    bad = _hits_per_object(layout, obj_index, T, w, gripper, cfg).any(1) | _scene_cloud_hits(
-        layout, obj_index, T, w, gripper, cfg)
-    keep = np.flatnonzero(~bad)[:cfg.top_k]
-    return _to_grasps(gs.take(keep), score[keep])
+    gs, score = scored_set(layout, obj_index, gripper, cfg)
+    T_all = gs.T_frame_from_grasp
+    keep: list[int] = []
+    start, chunk = 0, max(16, 4 * cfg.top_k)
+    while start < len(gs) and len(keep) < cfg.top_k:  # best first, in growing chunks: most objects stop early
+        idx = np.arange(start, min(len(gs), start + chunk))
+        idx = idx[~suppressed(T_all[keep], T_all[idx], cfg.nms_distance_m, cfg.nms_angle_deg)]
+        T, w = T_all[idx], gs.width_m[idx]
+        bad = _hits_per_object(layout, obj_index, T, w, gripper, cfg).any(1) | _scene_cloud_hits(
+            layout, obj_index, T, w, gripper, cfg)
+        for k in idx[~bad]:
+            if len(keep) < cfg.top_k and not suppressed(T_all[keep], T_all[k:k + 1], cfg.nms_distance_m,
+                                                        cfg.nms_angle_deg)[0]:
+                keep.append(int(k))
+        start, chunk = start + chunk, 2 * chunk
+    keep_arr = np.asarray(keep, np.int64)
+    return _to_grasps(gs.take(keep_arr), score[keep_arr])
 
 
-__all__ = ["GraspConfig", "grasp_candidates", "colliding_objects", "object_grasps", "candidate_set",
-           "approach_preference", "collision_points_world"]
+__all__ = ["GraspConfig", "grasp_candidates", "colliding_objects", "colliding_objects_batch", "object_grasps",
+           "candidate_set", "scored_set", "approach_preference", "collision_points_world"]

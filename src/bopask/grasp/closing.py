@@ -15,8 +15,8 @@ import numpy as np
 from bopask.grasp.gripper import Gripper
 
 CHUNK = 256
-PATCH_M = 0.002  # the contact patch: points within this of the extreme along x ...
-PATCH_RADIUS_M = 0.005  # ... and within this of the contact point; its normal is their mean
+PATCH_M = 0.002  # the contact patch: points under a pad within this of its first touch along x ...
+PATCH_RADIUS_M = 0.01  # ... and within this of the first-touch point (one surface, not a distant one)
 
 
 @dataclass(frozen=True)
@@ -36,6 +36,17 @@ def to_grasp_frames(T_frame_from_grasp: np.ndarray, points: np.ndarray) -> np.nd
     R = T_frame_from_grasp[:, :3, :3].astype(np.float32)
     t = np.einsum("gi,gij->gj", T_frame_from_grasp[:, :3, 3], T_frame_from_grasp[:, :3, :3]).astype(np.float32)
     return np.matmul(points.astype(np.float32)[None], R) - t[:, None, :]
+
+
+def _centroid(patch: np.ndarray, ly: np.ndarray, lz: np.ndarray) -> np.ndarray:
+    """Centroid (g, 2) in the pad plane (y, z) of each grasp's patch points (patch (g, N) bool)."""
+    cnt = np.maximum(patch.sum(1), 1)
+    return np.stack([(patch * ly).sum(1) / cnt, (patch * lz).sum(1) / cnt], 1)
+
+
+def _nearest(patch: np.ndarray, ly: np.ndarray, lz: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Index (g,) of the patch point nearest the point c (g, 2) of the pad plane (y, z)."""
+    return np.argmin(np.where(patch, (ly - c[:, :1]) ** 2 + (lz - c[:, 1:]) ** 2, np.inf), axis=1)
 
 
 def _self_collision(lx: np.ndarray, ly: np.ndarray, lz: np.ndarray, half_open: np.ndarray, g: Gripper) -> np.ndarray:
@@ -67,8 +78,13 @@ def _may_reach(T_frame_from_grasp: np.ndarray, points: np.ndarray, gripper: Grip
 
 
 def close_fingers(T_frame_from_grasp: np.ndarray, opening_m: np.ndarray, points: np.ndarray,
-                  normals: np.ndarray, gripper: Gripper, min_depth_m: float, max_depth_m: float) -> Closure:
+                  normals: np.ndarray, gripper: Gripper, min_depth_m: float, max_depth_m: float,
+                  check_normals: np.ndarray | None = None, edge_points: np.ndarray | None = None) -> Closure:
     """Close the fingers of G grasps over one object's points (N, 3) and unit normals (N, 3) [m].
+
+    check_normals: optional (N, 3) second estimate of the normals (e.g. over a smaller radius) that the
+    contact points and their patches must also pass in the friction-cone cosine (edges disagree);
+    edge_points: optional (N,) bool, points where a contact fails the cone test outright.
 
     T_frame_from_grasp (G, 4, 4) has its origin at the sampled contacts' midpoint; opening_m (G,).
     Each hand moves in along z as deep as the palm allows (the fingertips end up to max_depth_m beyond
@@ -102,14 +118,18 @@ def close_fingers(T_frame_from_grasp: np.ndarray, opening_m: np.ndarray, points:
         between = (ay <= hw) & (lz >= -L) & (lz <= 0) & (ax < half[:, None])
         x_in_lo = np.where(between, lx, np.inf)
         x_in_hi = np.where(between, lx, -np.inf)
-        i_lo, i_hi = np.argmin(x_in_lo, axis=1), np.argmax(x_in_hi, axis=1)
-        x_lo, x_hi = x_in_lo[rows, i_lo], x_in_hi[rows, i_hi]
+        x_lo, x_hi = x_in_lo.min(1), x_in_hi.max(1)
         touch = (depth >= min_depth_m) & np.isfinite(x_lo) & np.isfinite(x_hi) & (x_hi - x_lo >= g.min_width_m)
-        c_lo, c_hi = local[rows, i_lo], local[rows, i_hi]
-        near_lo = np.linalg.norm(local - c_lo[:, None], axis=2) <= PATCH_RADIUS_M
-        near_hi = np.linalg.norm(local - c_hi[:, None], axis=2) <= PATCH_RADIUS_M
-        patch_lo = (x_in_lo <= x_lo[:, None] + PATCH_M) & near_lo
-        patch_hi = (x_in_hi >= x_hi[:, None] - PATCH_M) & near_hi
+        # Each pad's contact patch: what lies within PATCH_M of its first touch (a pad meeting a face at a
+        # slight tilt complies onto it); the contacts are the patch points nearest the line along x midway
+        # between the two patches' centres (where the squeezing force acts).
+        first_lo, first_hi = local[rows, np.argmin(x_in_lo, 1)], local[rows, np.argmax(x_in_hi, 1)]
+        patch_lo = (x_in_lo <= x_lo[:, None] + PATCH_M) & (
+            np.linalg.norm(local - first_lo[:, None], axis=2) <= PATCH_RADIUS_M)
+        patch_hi = (x_in_hi >= x_hi[:, None] - PATCH_M) & (
+            np.linalg.norm(local - first_hi[:, None], axis=2) <= PATCH_RADIUS_M)
+        mid = (_centroid(patch_lo, ly, lz) + _centroid(patch_hi, ly, lz)) / 2
+        i_lo, i_hi = _nearest(patch_lo, ly, lz, mid), _nearest(patch_hi, ly, lz, mid)
         n_lo = patch_lo.astype(np.float32) @ normals
         n_hi = patch_hi.astype(np.float32) @ normals
         n_lo /= np.maximum(np.linalg.norm(n_lo, axis=1, keepdims=True), 1e-12)
@@ -123,7 +143,17 @@ def close_fingers(T_frame_from_grasp: np.ndarray, opening_m: np.ndarray, points:
         # contact point's own normal and its patch's mean must pass.
         cos_lo = np.minimum(-np.einsum("gi,gi->g", normals[i_lo], d), -np.einsum("gi,gi->g", n_lo, d))
         cos_hi = np.minimum(np.einsum("gi,gi->g", normals[i_hi], d), np.einsum("gi,gi->g", n_hi, d))
+        if check_normals is not None:
+            f_lo, f_hi = patch_lo.astype(np.float32) @ check_normals, patch_hi.astype(np.float32) @ check_normals
+            f_lo /= np.maximum(np.linalg.norm(f_lo, axis=1, keepdims=True), 1e-12)
+            f_hi /= np.maximum(np.linalg.norm(f_hi, axis=1, keepdims=True), 1e-12)
+            cos_lo = np.minimum(cos_lo, np.minimum(-np.einsum("gi,gi->g", check_normals[i_lo], d),
+                                                   -np.einsum("gi,gi->g", f_lo, d)))
+            cos_hi = np.minimum(cos_hi, np.minimum(np.einsum("gi,gi->g", check_normals[i_hi], d),
+                                                   np.einsum("gi,gi->g", f_hi, d)))
         cos[sl] = np.minimum(cos_lo, cos_hi)
+        if edge_points is not None:
+            cos[sl] = np.where(edge_points[i_lo] | edge_points[i_hi], -1.0, cos[sl])
         shift = np.where(touch, (np.where(touch, x_lo, 0) + np.where(touch, x_hi, 0)) / 2, 0).astype(np.float32)
         T_out[sl, :3, 3] += shift[:, None] * T[:, :3, 0] + np.where(touch, depth, 0)[:, None] * T[:, :3, 2]
         ok[sl] = touch & ~_self_collision(lx - shift[:, None], ly, lz, half, g)

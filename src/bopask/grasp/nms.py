@@ -28,3 +28,14 @@ def nms(T: np.ndarray, scores: np.ndarray, distance_m: float, angle_deg: float,
         same = rotation_angle_sym(rot[k], rot[cand]) < max_angle
         alive[cand[same]] = False
     return np.asarray(kept, np.int64)
+
+
+def suppressed(T_kept: np.ndarray, T: np.ndarray, distance_m: float, angle_deg: float) -> np.ndarray:
+    """(G,) bool: which grasps T (G, 4, 4) lie within both distance_m and angle_deg of some kept grasp
+    (K, 4, 4), i.e. what `nms` would drop once those are kept."""
+    out = np.zeros(len(T), bool)
+    max_angle = np.deg2rad(angle_deg)
+    for Tk in T_kept:
+        near = np.linalg.norm(T[:, :3, 3] - Tk[:3, 3], axis=1) < distance_m
+        out[near] |= rotation_angle_sym(Tk[:3, :3], T[near, :3, :3]) < max_angle
+    return out

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from bopask.grasp.antipodal import antipodal_pairs, fibonacci_hemisphere
 from bopask.grasp.closing import close_fingers
@@ -23,10 +24,11 @@ class SamplerParams:
     max_side: int = 128  # points paired per side and axis
     pairs_per_axis: int = 8
     average_pair: bool = False  # take each axis' mean good pair instead of several
-    n_approaches: int = 8  # approach directions about each closing axis
+    n_approaches: int = 12  # approach directions about each closing axis
     min_depth_m: float = 0.004  # fingertips at least this far beyond the contacts' midpoint ...
     max_depth_m: float = 0.02  # ... and at most this far, as deep as the palm allows
     mu: float = 0.5  # friction coefficient of the force-closure test
+    min_cone_margin: float = 0.0  # required friction-cone margin (1 − angle / atan μ): slack for normal errors
 
 
 @dataclass(frozen=True)
@@ -64,12 +66,28 @@ def contact_scores(contacts: np.ndarray, normals: np.ndarray, x_axes: np.ndarray
     return anti * par * (1 + np.clip(margin, 0, 1)) / 2
 
 
+def edge_flags(points: np.ndarray, normals: np.ndarray, radius_m: float, angle_deg: float) -> np.ndarray:
+    """(N,) bool: points (N, 3) [m] with a neighbour within radius_m whose unit normal (N, 3) turns more
+    than angle_deg from theirs (neighbours facing the opposite way, across a thin wall, do not count)."""
+    if len(points) == 0:
+        return np.zeros(0, bool)
+    pairs = cKDTree(points).query_pairs(radius_m, output_type="ndarray")
+    dots = np.einsum("ij,ij->i", normals[pairs[:, 0]], normals[pairs[:, 1]])
+    turned = pairs[(dots > -0.5) & (dots < np.cos(np.deg2rad(angle_deg)))]
+    out = np.zeros(len(points), bool)
+    out[turned.ravel()] = True
+    return out
+
+
 def sample_grasps(points: np.ndarray, normals: np.ndarray, gripper: Gripper, params: SamplerParams,
-                  rng: np.random.Generator, pair_points: np.ndarray | None = None) -> GraspSet:
+                  rng: np.random.Generator, pair_points: np.ndarray | None = None,
+                  check_normals: np.ndarray | None = None, edge_points: np.ndarray | None = None) -> GraspSet:
     """Force-closure, self-collision-free grasps on one object.
 
     points, normals: (N, 3) [m] and unit outward normals of the object (what the fingers close on);
-    pair_points: optional (N,) bool, the points allowed as sampled contacts (default all).
+    pair_points: optional (N,) bool, the points allowed as sampled contacts (default all);
+    check_normals: optional (N, 3) finer-scale normals the contacts must also pass the cone test with;
+    edge_points: optional (N,) bool, points at an edge, where no finger may make contact.
     """
     sel = np.ones(len(points), bool) if pair_points is None else pair_points
     pairs, _, _ = antipodal_pairs(points[sel], normals[sel], fibonacci_hemisphere(params.n_axes),
@@ -79,10 +97,10 @@ def sample_grasps(points: np.ndarray, normals: np.ndarray, gripper: Gripper, par
     T, pair = frames_around_axes(pairs, params.n_approaches)
     width0 = np.linalg.norm(pairs[:, 1] - pairs[:, 0], axis=1)[pair]
     cl = close_fingers(T, gripper.opening_m(width0), points, normals, gripper, params.min_depth_m,
-                      params.max_depth_m)
+                      params.max_depth_m, check_normals, edge_points)
     # Every normal of both contact patches must lie in its friction cone: an edge contact fails.
     margin = cone_margin(cl.cone_cos, params.mu)
     score = contact_scores(cl.contacts, cl.normals, cl.T_frame_from_grasp[:, :3, 0], margin)
-    keep = np.flatnonzero(cl.ok & (margin >= 0) & (score > 0))
+    keep = np.flatnonzero(cl.ok & (margin >= params.min_cone_margin) & (score > 0))
     return GraspSet(cl.T_frame_from_grasp[keep], cl.width_m[keep], cl.contacts[keep], cl.normals[keep],
                     score[keep])
