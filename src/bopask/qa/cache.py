@@ -22,6 +22,7 @@ class LayoutCache:
         self._grasps: dict[int, list[Grasp]] = {}
         self._blockers: dict[int, list[int] | None] = {}
         self._paths: dict[tuple[int, int], np.ndarray | None] = {}
+        self._planner = None  # bopask.plan.api.LayoutPlanner, built on the first path
 
     def grasps(self, i: int) -> list[Grasp]:
         """Collision-free grasps of object i, best first (world frame)."""
@@ -42,7 +43,10 @@ class LayoutCache:
     def path(self, i: int, j: int) -> np.ndarray | None:
         """path_world (N, 3) [m] carrying object i to object j, or None."""
         if (i, j) not in self._paths:
-            from bopask.plan.api import plan_path
+            if self._planner is None:
+                from bopask.plan.api import LayoutPlanner, PlanConfig
 
-            self._paths[(i, j)] = plan_path(self.layout, i, j, seed=derive_seed(self.seed, self.layout.key, i, j))
+                # One collision world per layout, shared by all its pairs (same paths as plan_path).
+                self._planner = LayoutPlanner(self.layout, PlanConfig())
+            self._paths[(i, j)] = self._planner.plan(i, j, seed=derive_seed(self.seed, self.layout.key, i, j))
         return self._paths[(i, j)]
