@@ -89,3 +89,6 @@ def predict_cmd(
                    f"{res['failed']} failed → {res['out']}")
         for e in res["errors"]:
             typer.echo(f"  {e}", err=True)
+    if res["failed"]:
+        # Unanswered questions stay unanswered in the file: a rerun asks them again. Say so by the status.
+        raise typer.Exit(1)
