@@ -65,6 +65,20 @@ def test_pose_against_bop_annotations(lmo_out: Path, lmo_root: Path) -> None:
         assert np.allclose(uv, (pc[:, :2] / pc[:, 2:]) * K[[0, 1], [0, 1]] + K[:2, 2], atol=1e-6)
 
 
+def test_yes_no_balanced_per_relation_in_every_frame(lmo_out: Path) -> None:
+    """Every relation is asked as often yes as no in each frame, within one (LM-O's pairs allow exactly)."""
+    gap: dict[tuple[int, str], int] = {}
+    for r in recs(lmo_out, "spatial") + recs(lmo_out, "depth"):
+        key = (r["im_id"], r["target"]["relation"])
+        gap[key] = gap.get(key, 0) + (1 if r["target"]["label"] else -1)
+    assert all(abs(g) <= 1 for g in gap.values()), gap
+    per_rel: dict[str, int] = {}
+    for (_, rel), g in gap.items():
+        per_rel[rel] = per_rel.get(rel, 0) + g
+    assert set(per_rel) >= {"left_of", "right_of", "in_front_of", "behind", "farther", "closer"}, per_rel
+    assert all(abs(g) <= 2 for g in per_rel.values()), per_rel
+
+
 def test_depth_labels_against_gt_translations(lmo_out: Path, lmo_root: Path) -> None:
     from bopask.io.bop import BopDataset
 

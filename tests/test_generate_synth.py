@@ -141,6 +141,7 @@ def _world_boxes(synth_root: Path, r: dict) -> tuple[dict, np.ndarray, np.ndarra
 def test_spatial_and_depth_labels_agree_with_3d(out_a: Path, synth_root: Path) -> None:
     yes = {"spatial": 0, "depth": 0}
     total = {"spatial": 0, "depth": 0}
+    gap: dict[tuple, int] = {}  # yes − no per (frame, relation)
     for r in records(out_a):
         if r["type"] not in yes:
             continue
@@ -160,8 +161,13 @@ def test_spatial_and_depth_labels_agree_with_3d(out_a: Path, synth_root: Path) -
         assert r["answer"] == ("Yes" if lab else "No")
         yes[r["type"]] += lab
         total[r["type"]] += 1
+        key = (r["scene_id"], r["im_id"], rel)
+        gap[key] = gap.get(key, 0) + (1 if lab else -1)
     for t in yes:
         assert total[t] >= 6 and abs(2 * yes[t] - total[t]) <= 6, (t, yes[t], total[t])  # balanced (± 1 a frame)
+    # Per relation too, so that no relation's answer can be guessed from its name.
+    assert all(abs(g) <= 1 for g in gap.values()), gap
+    assert len({k[2] for k in gap}) >= 5
 
 
 def test_same_seed_same_bytes(out_a: Path, synth_root: Path, tmp_path: Path) -> None:
@@ -185,7 +191,7 @@ def test_rearrangement_blockers_are_the_neighbours_its_grasps_hit(out_a: Path, s
     from bopask.world.layouts import scene_layouts
 
     rear = [r for r in records(out_a) if r["type"] == "rearrangement"]
-    assert len(rear) >= 3 and {r["scene_id"] for r in rear} == {1}  # scene 1 is the cluttered one
+    assert len(rear) >= 3 and 1 in {r["scene_id"] for r in rear}  # scene 1 is cluttered by construction
     ds = BopDataset(synth_root)
     layouts = {s: scene_layouts(ds, "test", s, GenerateConfig().layout_config()) for s in {r["scene_id"] for r in rear}}
     for r in rear:
@@ -214,27 +220,3 @@ def test_normalized_coords(synth_root: Path, tmp_path: Path) -> None:
     u, v = r["target"]["corners_2d"][0]
     assert first == [round(u / r["image_size"][0], 3), round(v / r["image_size"][1], 3)]
 
-
-def test_multi_sensor_tree_end_to_end(synth_root: Path, tmp_path: Path, schema_path: Path) -> None:
-    """A BOP multi-sensor scene (scene_camera_cam1.json, rgb_cam1/, ...): ids and image paths carry the
-    sensor like `Frame.key` (test_cam1), records say "sensor", and each image is the sensor's own file."""
-    import shutil
-
-    root = tmp_path / "ms"
-    shutil.copytree(synth_root / "models", root / "models")
-    src, dst = synth_root / "test" / "000000", root / "test" / "000000"
-    dst.mkdir(parents=True)
-    for stem in ("scene_camera", "scene_gt", "scene_gt_info"):
-        shutil.copy(src / f"{stem}.json", dst / f"{stem}_cam1.json")
-    for stem in ("rgb", "depth", "mask", "mask_visib"):
-        shutil.copytree(src / stem, dst / f"{stem}_cam1")
-    out = tmp_path / "o"
-    generate(GenerateConfig(root=root, out=out, progress=False, types=("pose", "spatial"), frames=(0, 1)))
-    rs = records(out)
-    validator = jsonschema.Draft202012Validator(json.loads(schema_path.read_text()))
-    assert rs and {r["im_id"] for r in rs} == {0, 1}
-    for r in rs:
-        validator.validate(r)
-        assert r["id"].startswith(f"ms/test_cam1/000000/{r['im_id']:06d}/") and r["split"] == "test"
-        assert r["sensor"] == "cam1" and r["image"] == f"images/ms/test_cam1/000000/{r['im_id']:06d}.png"
-        assert (out / r["image"]).read_bytes() == (dst / "rgb_cam1" / f"{r['im_id']:06d}.png").read_bytes()

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import jsonschema
 import numpy as np
+import pytest
 from PIL import Image
 
 from bopask.geometry import transform_points
@@ -90,3 +91,28 @@ def test_ask_on_a_capture(synth_root: Path, tmp_path: Path, schema_path: Path) -
     bad = subprocess.run([sys.executable, "-m", "bopask.cli", "ask", str(tmp_path / "nope")], capture_output=True,
                          text=True, timeout=120)
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1
+
+
+def test_ask_out_files_are_written_atomically(synth_root: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every file `ask` writes under OUT arrives by an atomic rename of a complete temporary file (an
+    interrupted run leaves no half-written file), and none of the temporaries is left behind."""
+    import os
+
+    import bopask.scale.store as store
+    from bopask.qa.ask import AskConfig, ask
+
+    cap = make_capture(synth_root, tmp_path / "cap")
+    out = tmp_path / "o"
+    renamed: list[Path] = []
+
+    def replace(src: str | Path, dst: str | Path) -> None:
+        renamed.append(Path(dst))
+        os.rename(src, dst)
+
+    monkeypatch.setattr(store.os, "replace", replace)
+    recs = ask(AskConfig(cap, out, GenerateConfig(dataset_name="capture", types=("pose", "depth"), progress=False)))
+    written = sorted(p for p in out.rglob("*") if p.is_file())
+    assert written == sorted(p for p in renamed if out in p.parents) and len(written) == 6 + 1 + 1  # qa/*.jsonl, the image, manifest.json
+    assert (out / recs[0]["image"]).read_bytes() == (cap / "rgb.png").read_bytes()
+    assert [json.loads(x) for x in (out / "qa" / "pose.jsonl").read_text().splitlines()] == \
+        [r for r in recs if r["type"] == "pose"]

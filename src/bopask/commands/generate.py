@@ -29,6 +29,9 @@ def generate(root: Path = typer.Argument(..., help="BOP dataset root (models/ an
              split: str = typer.Option("test", "--split", help="split folder, e.g. test, val, train_pbr"),
              scenes: str = typer.Option("", "--scenes", help="scene ids, e.g. 1,2,5-7 (default: all)"),
              frames: str = typer.Option("", "--frames", help="image ids (default: all)"),
+             sensors: str = typer.Option("", "--sensors",
+                                         help="multi-sensor splits: comma-separated sensors, e.g. cam1,photoneo "
+                                              "(default: all)"),
              out: Path = typer.Option(..., "--out", help="output folder (self-contained dataset)"),
              seed: int = typer.Option(0, "--seed"),
              coords: str = typer.Option("pixel", "--coords", help="pixel | normalized"),
@@ -66,7 +69,9 @@ def generate(root: Path = typer.Argument(..., help="BOP dataset root (models/ an
     if descriptions is not None and not descriptions.is_file():
         raise InputError("descriptions file not found", descriptions)
     cfg = GenerateConfig(root=root, split=split, out=out, scenes=parse_ids(scenes, "scenes"),
-                         frames=parse_ids(frames, "frames"), seed=seed, coords=coords,  # type: ignore[arg-type]
+                         frames=parse_ids(frames, "frames"),
+                         sensors=tuple(sorted({x.strip() for x in sensors.split(",") if x.strip()})) or None,
+                         seed=seed, coords=coords,  # type: ignore[arg-type]
                          dataset_name=dataset_name or None, descriptions=descriptions, types=wanted,
                          llm_url=llm_url or None, llm_model=llm_model, llm_cache=llm_cache, progress=not no_progress,
                          engine=engine, workers=workers, address=address or None,  # type: ignore[arg-type]

@@ -4,14 +4,19 @@ from mask.png, named from labels.json)."""
 from __future__ import annotations
 
 import json
-import shutil
+import tempfile
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from bopask.errors import InputError
 from bopask.qa.config import GenerateConfig
 from bopask.qa.records import layout_records
+from bopask.scale.store import atomic_write_bytes, atomic_write_text
 from bopask.score.formats import QA_TYPES
+
+if TYPE_CHECKING:
+    from bopask.io.capture import Capture
 
 
 @dataclass(frozen=True)
@@ -34,23 +39,27 @@ def ask(cfg: AskConfig) -> list[dict]:
     qa = replace(cfg.qa, dataset_name=cfg.qa.dataset_name or "capture")
     recs = layout_records(None, layout, qa)
     if cfg.out is not None:
-        out = Path(cfg.out)
-        (out / "qa").mkdir(parents=True, exist_ok=True)
-        for t in QA_TYPES:
-            (out / "qa" / f"{t}.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs if r["type"] == t),
-                                                    encoding="utf-8")
-        src = next(p for p in (cap.path / "rgb.png", cap.path / "rgb.jpg", cap.path / "rgb.jpeg") if p.is_file())
-        for rel in sorted({r["image"] for r in recs}):
-            (out / rel).parent.mkdir(parents=True, exist_ok=True)
-            if src.suffix == ".png":
-                shutil.copyfile(src, out / rel)
-            else:  # records name a .png: re-encode the capture's JPEG
-                from bopask.io.images import write_png
-
-                write_png(out / rel, cap.rgb)
-        counts = {t: sum(r["type"] == t for r in recs) for t in QA_TYPES}
-        manifest = {"tool": "bopask ask", "capture": str(cfg.capture), "config": qa.to_json(), "counts": counts,
-                    "layout": {k: layout.meta[k] for k in ("world", "residual_m", "inliers", "camera_height_m",
-                                                           "objects_without_depth") if k in layout.meta}}
-        (out / "manifest.json").write_text(json.dumps(manifest, indent=1, default=str) + "\n", encoding="utf-8")
+        _write_out(Path(cfg.out), cap, recs, qa, layout.meta)
     return recs
+
+
+def _write_out(out: Path, cap: Capture, recs: list[dict], qa: GenerateConfig, meta: dict) -> None:
+    """OUT/images/..., OUT/qa/<type>.jsonl and OUT/manifest.json (last), each through a temporary file
+    renamed into place, so an interrupted `ask` leaves no half-written file."""
+    src = next(p for p in (cap.path / "rgb.png", cap.path / "rgb.jpg", cap.path / "rgb.jpeg") if p.is_file())
+    for rel in sorted({r["image"] for r in recs}):
+        if src.suffix == ".png":
+            atomic_write_bytes(out / rel, src.read_bytes())
+        else:  # records name a .png: re-encode the capture's JPEG
+            from bopask.io.images import write_png
+
+            with tempfile.TemporaryDirectory() as tmp:
+                write_png(Path(tmp) / "rgb.png", cap.rgb)
+                atomic_write_bytes(out / rel, (Path(tmp) / "rgb.png").read_bytes())
+    for t in QA_TYPES:
+        atomic_write_text(out / "qa" / f"{t}.jsonl", "".join(json.dumps(r) + "\n" for r in recs if r["type"] == t))
+    counts = {t: sum(r["type"] == t for r in recs) for t in QA_TYPES}
+    manifest = {"tool": "bopask ask", "capture": str(cap.path), "config": qa.to_json(), "counts": counts,
+                "layout": {k: meta[k] for k in ("world", "residual_m", "inliers", "camera_height_m",
+                                                "objects_without_depth") if k in meta}}
+    atomic_write_text(out / "manifest.json", json.dumps(manifest, indent=1, default=str) + "\n")

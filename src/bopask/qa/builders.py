@@ -6,7 +6,9 @@ order; it appends to `notes` why a candidate was dropped.
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass, field
+from itertools import product
 
 import numpy as np
 
@@ -129,9 +131,39 @@ def rearrangement_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Genera
     return sorted(out, key=lambda it: it.refs["obj"])
 
 
+def _even_per_axis(order: list[int], axis_of: list, n_max: int) -> list[int]:
+    """Of the facts in `order` (indices into axis_of), the first few of each axis, as many in all as the first
+    n_max of `order`, with counts per axis that are even where the facts allow (an even count lets each
+    of an axis's relations be asked as often with a yes as with a no) and otherwise as drawn; an axis
+    drawn at all keeps at least one fact (a rare above/below question is worth a ±1)."""
+    axes = list(dict.fromkeys(axis_of))
+    drawn = Counter(axis_of[j] for j in order[:n_max])
+    have = Counter(axis_of)
+    n = sum(drawn.values())
+
+    def score(c: tuple[int, ...]) -> tuple[int, int]:
+        return sum(x % 2 for x in c), sum(abs(x - drawn[ax]) for x, ax in zip(c, axes, strict=True))
+    counts = [c for c in product(*(range(min(have[ax], n) + 1) for ax in axes))
+              if sum(c) == n and all(x >= min(1, drawn[ax]) for x, ax in zip(c, axes, strict=True))]
+    want = dict(zip(axes, min(counts, key=score), strict=True))
+    taken: Counter = Counter()
+    out = []
+    for j in order:
+        if taken[axis_of[j]] < want[axis_of[j]]:
+            taken[axis_of[j]] += 1
+            out.append(j)
+    return out
+
+
 def _pair_items(qtype: str, matrices: dict[str, np.ndarray], axes: list[tuple[str, str]], f: ViewFacts,
                 n_max: int, rng: np.random.Generator) -> list[Item]:
-    """Balanced yes/no items: each clear (pair, axis) fact is asked once, alternately as a yes and a no."""
+    """Balanced yes/no items: up to n_max clear (pair, axis) facts, drawn with `rng` and evened per axis
+    (`_even_per_axis`), each asked once as whichever of its relations and labels keeps that relation's yes
+    and no counts in the view closest (within one of each other), then the view's overall yes and no
+    counts; remaining ties are drawn with `rng`.
+
+    Balancing per relation, not only overall, keeps a model from learning e.g. "behind → no".
+    """
     ks = np.flatnonzero(f.askable)
     def labels(p: int, q: int, ax: tuple[str, str]) -> set[int]:
         return {int(matrices[r][a, b]) for r in ax for a, b in ((p, q), (q, p))}
@@ -140,16 +172,20 @@ def _pair_items(qtype: str, matrices: dict[str, np.ndarray], axes: list[tuple[st
     # on the table are "not above" each other either way: no yes to balance it).
     facts = [(int(p), int(q), ax) for i, p in enumerate(ks) for q in ks[i + 1:] for ax in axes
              if f.ident[p] != f.ident[q] and {0, 1} <= labels(p, q, ax)]
-    order = rng.permutation(len(facts))[:n_max]
-    want = bool(rng.integers(2))
+    gap = {r: 0 for ax in axes for r in ax}  # yes − no asked so far in this view, per relation
     out = []
-    for j in order:
-        p, q, ax = facts[int(j)]
-        options = [(a, b, r) for r in ax for a, b in ((p, q), (q, p)) if (matrices[r][a, b] == 1) == want]
-        a, b, r = options[int(rng.integers(len(options)))]
+    for j in _even_per_axis([int(j) for j in rng.permutation(len(facts))], [fa[2] for fa in facts], n_max):
+        p, q, ax = facts[j]
+        options = [(a, b, r, bool(matrices[r][a, b] == 1)) for r in ax for a, b in ((p, q), (q, p))
+                   if matrices[r][a, b] >= 0]
+        overall = sum(gap.values())
+        steps = [1 if o[3] else -1 for o in options]
+        costs = [(abs(gap[o[2]] + d), abs(overall + d)) for o, d in zip(options, steps, strict=True)]
+        tied = [o for o, c in zip(options, costs, strict=True) if c == min(costs)]
+        a, b, r, want = tied[int(rng.integers(len(tied)))]
+        gap[r] += 1 if want else -1
         out.append(Item(qtype, {"a": _inst(f, a), "b": _inst(f, b), "relation": r, "label": want},
                         {"a": a, "b": b}, rel=r))
-        want = not want
     return out
 
 

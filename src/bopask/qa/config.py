@@ -21,6 +21,7 @@ class GenerateConfig:
     out: Path = Path("qa_out")
     scenes: tuple[int, ...] | None = None  # None: every scene of the split
     frames: tuple[int, ...] | None = None  # None: every frame
+    sensors: tuple[str, ...] | None = None  # multi-sensor splits (rgb_{sensor}/, ...): None = every sensor
     seed: int = 0
     coords: Coords = "pixel"
     dataset_name: str | None = None  # None: the root folder's name (lmo, lm, ycbv, hope, tless, handal, ...)

@@ -1,10 +1,11 @@
 """The `generate` driver: BOP scenes → layouts (the work units) → records → a self-contained OUT.
 
-Units are the static layouts of each scene (`scene_frame_groups`, from the GT poses alone). They run on
+Units are the static layouts of each scene and sensor (`scene_frame_groups`, from the GT poses alone; a
+multi-sensor BOP scene gives each of its sensors' frames their own layouts). They run on
 an engine (in-process, a local process pool, or Ray); each unit's records are stored in
 `OUT/.units/` through a temporary file renamed when complete, so a killed run resumes where it stopped
 (units of an identical configuration are kept). `assemble` then writes `OUT/qa/<type>.jsonl` in
-(scene, image, type, k) order, links or copies the images, and `OUT/manifest.json`. The same
+(scene, sensor, image, type, k) order, links or copies the images, and `OUT/manifest.json`. The same
 configuration gives byte-identical files whatever the engine and worker count; only `manifest.run`
 (timings) differs between runs.
 """
@@ -45,14 +46,18 @@ def _dump_line(rec: dict) -> str:
 
 @dataclass(frozen=True)
 class Unit:
-    """One work unit: a static layout of a scene, as its image ids."""
+    """One work unit: a static layout of a scene (of one sensor's frames in a multi-sensor scene), as its
+    image ids."""
 
     scene_id: int
     frames: tuple[int, ...]
+    sensor: str | None = None  # the `{sensor}` suffix of a multi-sensor scene's files; None: classic files
 
     @property
     def id(self) -> str:
-        return f"{self.scene_id:06d}/layout_{self.frames[0]:06d}"
+        """`{scene:06d}/layout_{first:06d}`, or `{scene:06d}/{sensor}/layout_{first:06d}`: stable, unique."""
+        sensor = f"{self.sensor}/" if self.sensor else ""
+        return f"{self.scene_id:06d}/{sensor}layout_{self.frames[0]:06d}"
 
 
 @lru_cache(maxsize=4)
@@ -61,10 +66,15 @@ def _dataset(root: str, name: str | None) -> BopDataset:
     return BopDataset(root, name=name)
 
 
-def _skip_row(e: FrameSkipped) -> dict:
+def _at(sensor: str | None) -> dict:
+    """The "sensor" entry of a manifest row (none for a classic scene)."""
+    return {"sensor": sensor} if sensor else {}
+
+
+def _skip_row(e: FrameSkipped, sensor: str | None = None) -> dict:
     parts = (e.path or "").split("/")
     try:
-        return {"scene_id": int(parts[-2]), "im_id": int(parts[-1]), "reason": e.message}
+        return {"scene_id": int(parts[-2]), **_at(sensor), "im_id": int(parts[-1]), "reason": e.message}
     except (IndexError, ValueError):
         return {"frame": e.path, "reason": e.message}
 
@@ -75,7 +85,8 @@ def unit_job(cfg: GenerateConfig, unit: Unit) -> dict:
 
     ds = _dataset(str(cfg.root), cfg.dataset_name)
     errs: list[FrameSkipped] = []
-    layouts = scene_layouts(ds, cfg.split, unit.scene_id, cfg.layout_config(), frames=list(unit.frames), skipped=errs)
+    layouts = scene_layouts(ds, cfg.split, unit.scene_id, cfg.layout_config(), frames=list(unit.frames), skipped=errs,
+                            sensor=unit.sensor)
     name = dataset_name(ds, cfg)
     recs, notes, images, lays = [], [], {}, []
     for lay in layouts:
@@ -83,52 +94,85 @@ def unit_job(cfg: GenerateConfig, unit: Unit) -> dict:
         images |= {image_relpath(v, name, v.frame.split, v.frame.scene_id): str(v.frame.rgb_path)
                    for v in lay.views if v.frame is not None}
         lays.append({"layout": lay.key, "frames": sorted(v.im_id for v in lay.views), "world_source": lay.world_source})
-    side = {"layouts": lays, "notes": notes, "images": images, "skipped": [_skip_row(e) for e in errs]}
+    notes = [n | _at(unit.sensor) for n in notes]
+    side = {"layouts": lays, "notes": notes, "images": images, "skipped": [_skip_row(e, unit.sensor) for e in errs]}
     return {"records": "".join(_dump_line(r) for r in recs), "side": side}
 
 
-def _frames_of(ds: BopDataset, cfg: GenerateConfig, scene_id: int) -> tuple[list[int], list[dict]]:
-    ids = ds.scene(cfg.split, scene_id).im_ids
+def _frames_of(ds: BopDataset, cfg: GenerateConfig, scene_id: int, sensor: str | None
+               ) -> tuple[list[int], list[dict]]:
+    ids = ds.scene(cfg.split, scene_id, sensor).im_ids
     if cfg.frames is None:
         return ids, []
     have = set(ids)
     return ([i for i in ids if i in set(cfg.frames)],
-            [{"scene_id": scene_id, "im_id": int(i), "reason": "not in the scene"} for i in cfg.frames if i not in have])
+            [{"scene_id": scene_id, **_at(sensor), "im_id": int(i), "reason": "not in the scene"}
+             for i in cfg.frames if i not in have])
+
+
+def split_sensors(ds: BopDataset, cfg: GenerateConfig) -> list[str | None]:
+    """The sensors the run covers: cfg.sensors (each checked against the split's), or all of the split's
+    ([None] for the classic layout)."""
+    have = ds.sensors(cfg.split)
+    if cfg.sensors is None:
+        return have
+    unknown = [s for s in cfg.sensors if s not in have]
+    if unknown:
+        named = [s for s in have if s is not None]
+        raise InputError(f"no sensor {', '.join(map(repr, unknown))} in split {cfg.split!r} "
+                         f"(have {named or 'none: classic single-camera layout'})", ds.root / cfg.split)
+    return [s for s in have if s in cfg.sensors]
+
+
+def scene_sensors(ds: BopDataset, split: str, scene_id: int, sensors: list[str | None]) -> list[str | None]:
+    """Those of `sensors` whose camera file the scene holds; [None] when it holds none of any sensor (so
+    reading it names the missing scene_camera.json) and no other sensor's either."""
+    d = ds.root / split / f"{scene_id:06d}"
+    found = [s for s in sensors if (d / (f"scene_camera_{s}.json" if s else "scene_camera.json")).is_file()]
+    if found or any(d.glob("scene_camera*.json")):
+        return found
+    return [None]
 
 
 def plan_units(ds: BopDataset, cfg: GenerateConfig, scene_ids: list[int]) -> tuple[list[Unit], list[dict], int]:
-    """The work units of the run, the frames skipped before any unit runs, and the frames requested."""
+    """The work units of the run (per scene, per sensor), the frames skipped before any unit runs, and the
+    frames requested."""
     from bopask.world.layouts import scene_frame_groups
 
     units, skipped, requested = [], [], 0
     bad_scenes: list[InputError] = []
+    n_tried = 0
+    sensors = split_sensors(ds, cfg)
     for s in scene_ids:
-        errs: list[FrameSkipped] = []
-        try:
-            ids, bad = _frames_of(ds, cfg, s)
-            groups = scene_frame_groups(ds, cfg.split, s, cfg.layout_config(), frames=ids, skipped=errs)
-        except InputError as e:
-            if not cfg.skip_bad_scenes:
-                raise
-            bad_scenes.append(e)
-            ids = list(cfg.frames) if cfg.frames is not None else _listed_frames(ds, cfg, s)
-            requested += len(ids)
-            rows = [{"scene_id": s, "im_id": i, "reason": e.line()} for i in ids]
-            skipped += rows or [{"scene_id": s, "reason": e.line()}]
-            continue
-        requested += len(ids) + len(bad)
-        skipped += bad + [_skip_row(e) for e in errs]
-        units += [Unit(s, tuple(g)) for g in groups]
+        for sensor in scene_sensors(ds, cfg.split, s, sensors):
+            n_tried += 1
+            errs: list[FrameSkipped] = []
+            try:
+                ids, bad = _frames_of(ds, cfg, s, sensor)
+                groups = scene_frame_groups(ds, cfg.split, s, cfg.layout_config(), frames=ids, skipped=errs,
+                                            sensor=sensor)
+            except InputError as e:
+                if not cfg.skip_bad_scenes:
+                    raise
+                bad_scenes.append(e)
+                ids = list(cfg.frames) if cfg.frames is not None else _listed_frames(ds, cfg, s, sensor)
+                requested += len(ids)
+                rows = [{"scene_id": s, **_at(sensor), "im_id": i, "reason": e.line()} for i in ids]
+                skipped += rows or [{"scene_id": s, **_at(sensor), "reason": e.line()}]
+                continue
+            requested += len(ids) + len(bad)
+            skipped += bad + [_skip_row(e, sensor) for e in errs]
+            units += [Unit(s, tuple(g), sensor) for g in groups]
     # Every scene malformed: nothing to skip to, so it is bad input.
-    if bad_scenes and len(bad_scenes) == len(scene_ids):
+    if bad_scenes and len(bad_scenes) == n_tried:
         raise bad_scenes[0]
     return units, skipped, requested
 
 
-def _listed_frames(ds: BopDataset, cfg: GenerateConfig, scene_id: int) -> list[int]:
+def _listed_frames(ds: BopDataset, cfg: GenerateConfig, scene_id: int, sensor: str | None) -> list[int]:
     """Image ids of a malformed scene as far as they can be read (none when scene_camera.json is broken)."""
     try:
-        return ds.scene(cfg.split, scene_id).im_ids
+        return ds.scene(cfg.split, scene_id, sensor).im_ids
     except InputError:
         return []
 
@@ -143,7 +187,8 @@ def assemble(out: Path, results: list[dict], link_images: bool) -> dict:
         images |= side["images"]
         layouts += side["layouts"]
         skipped += side["skipped"]
-    recs.sort(key=lambda r: (r["scene_id"], r["im_id"], QA_TYPES.index(r["type"]), int(r["id"].rsplit("/", 1)[1])))
+    recs.sort(key=lambda r: (r["scene_id"], r.get("sensor", ""), r["im_id"], QA_TYPES.index(r["type"]),
+                             int(r["id"].rsplit("/", 1)[1])))
     for rel in sorted({r["image"] for r in recs}):
         atomic_copy(Path(images[rel]), out / rel, link=link_images)
     qa = out / "qa"
@@ -151,11 +196,12 @@ def assemble(out: Path, results: list[dict], link_images: bool) -> dict:
     counts = Counter(r["type"] for r in recs)
     for t in QA_TYPES:
         atomic_write_text(qa / f"{t}.jsonl", "".join(_dump_line(r) for r in recs if r["type"] == t))
-    grouped: dict[tuple[str, str], list] = {}
+    grouped: dict[tuple[str, str, str], list] = {}
     for n in notes:
-        grouped.setdefault((n["type"], n["reason"]), []).append([n["scene_id"], n["im_id"]])
-    skipped_q = [{"type": t, "reason": r, "count": len(fr), "frames": sorted(fr)} for (t, r), fr in sorted(grouped.items())]
-    with_q = {(r["scene_id"], r["im_id"]) for r in recs}
+        grouped.setdefault((n["type"], n["reason"], n.get("sensor", "")), []).append([n["scene_id"], n["im_id"]])
+    skipped_q = [{"type": t, "reason": r, **_at(s), "count": len(fr), "frames": sorted(fr)}
+                 for (t, r, s), fr in sorted(grouped.items())]
+    with_q = {(r["scene_id"], r.get("sensor", ""), r["im_id"]) for r in recs}
     return {"counts": {t: counts.get(t, 0) for t in QA_TYPES}, "records": len(recs), "layouts": layouts,
             "frames_with_questions": len(with_q), "skipped_questions": skipped_q, "skipped_frames": skipped}
 
@@ -211,12 +257,13 @@ def generate(cfg: GenerateConfig) -> dict:
         "seeds": {"seed": cfg.seed, "per_question": "numpy SeedSequence([seed, crc32('dataset/split/scene/im/type')])",
                   "per_path": "SeedSequence([seed, crc32('layout key/i/j')])", "layouts": cfg.seed},
         "source": {"root": str(cfg.root), "dataset": dataset_name(ds, cfg), "split": cfg.split, "scenes": scene_ids,
-                   "frames_requested": requested},
+                   "sensors": sorted({u.sensor for u in units if u.sensor}), "frames_requested": requested},
         "counts": summary["counts"], "records": summary["records"],
         "frames_with_questions": summary["frames_with_questions"],
         "files": {t: f"qa/{t}.jsonl" for t in QA_TYPES},
         "layouts": summary["layouts"],
-        "skipped": {"frames": sorted(skipped, key=lambda r: (r.get("scene_id", -1), r.get("im_id", -1))),
+        "skipped": {"frames": sorted(skipped, key=lambda r: (r.get("scene_id", -1), r.get("sensor", ""),
+                                                             r.get("im_id", -1))),
                     "questions": summary["skipped_questions"]},
         # The one part that differs between runs: how this run went.
         "run": {"engine": cfg.engine, "workers": cfg.workers, "units": len(units), "units_computed": len(todo),

@@ -177,14 +177,14 @@ def _world_of_group(g: _Group, models: ModelSet, cfg: LayoutConfig
 
 
 def _usable_frames(ds: BopDataset, split: str, scene_id: int, frames: list[int] | None,
-                   skipped: list[FrameSkipped] | None, check_images: bool = False
+                   skipped: list[FrameSkipped] | None, check_images: bool = False, sensor: str | None = None
                    ) -> tuple[list[Frame], dict[int, list[int]]]:
     """Frames with at least one GT instance that has a model, and the model-less object ids per frame.
 
     A malformed scene file raises InputError; a frame whose own entries (or, with check_images, image
     files) are malformed is appended to `skipped` with the error line as its reason (raised without it).
     """
-    sc = ds.scene(split, scene_id)
+    sc = ds.scene(split, scene_id, sensor)
     sc.load()
     models = ds.models
     ids = sc.im_ids if frames is None else [i for i in sc.im_ids if i in set(frames)]
@@ -211,19 +211,23 @@ def _usable_frames(ds: BopDataset, split: str, scene_id: int, frames: list[int] 
 
 
 def scene_frame_groups(ds: BopDataset, split: str, scene_id: int, cfg: LayoutConfig | None = None,
-                       frames: list[int] | None = None, skipped: list[FrameSkipped] | None = None) -> list[list[int]]:
+                       frames: list[int] | None = None, skipped: list[FrameSkipped] | None = None,
+                       sensor: str | None = None) -> list[list[int]]:
     """The static layouts of a scene as lists of image ids, from the GT poses alone (cheap: no depth read).
 
-    `scene_layouts(..., frames=group)` on one of these groups gives exactly that one layout, so the groups
-    are the work units of `generate`.
+    `scene_layouts(..., frames=group, sensor=sensor)` on one of these groups gives exactly that one layout,
+    so the groups are the work units of `generate`. sensor: a multi-sensor scene's `{sensor}` suffix
+    (None: the classic files, or the first sensor when the scene has only suffixed ones).
     """
-    usable, _ = _usable_frames(ds, split, scene_id, frames, skipped)
+    usable, _ = _usable_frames(ds, split, scene_id, frames, skipped, sensor=sensor)
     return [[fr.im_id for fr, _, _ in g.members] for g in _group_frames(usable, ds.models, cfg or LayoutConfig())]
 
 
 def scene_layouts(ds: BopDataset, split: str, scene_id: int, cfg: LayoutConfig | None = None,
-                  frames: list[int] | None = None, skipped: list[FrameSkipped] | None = None) -> list[Layout]:
-    """The static layouts of one BOP scene (optionally only the frames `frames`), each with its world frame.
+                  frames: list[int] | None = None, skipped: list[FrameSkipped] | None = None,
+                  sensor: str | None = None) -> list[Layout]:
+    """The static layouts of one BOP scene (optionally only the frames `frames`; of one sensor's frames,
+    as in `scene_frame_groups`), each with its world frame.
 
     Frames without any GT instance that has a model, with malformed entries or image files (`Frame.check`),
     or that cannot get a world frame, are appended to `skipped` (when given) as FrameSkipped naming the
@@ -231,7 +235,10 @@ def scene_layouts(ds: BopDataset, split: str, scene_id: int, cfg: LayoutConfig |
     """
     cfg = cfg or LayoutConfig()
     models = ds.models
-    usable, missing = _usable_frames(ds, split, scene_id, frames, skipped, check_images=True)
+    usable, missing = _usable_frames(ds, split, scene_id, frames, skipped, check_images=True, sensor=sensor)
+    # A sensor's layouts are its own (registered within its frames), keyed like its frames (`test_cam1`).
+    sc = ds.scene(split, scene_id, sensor)
+    split_part = f"{split}_{sc.sensor}" if sc.sensor else split
     out = []
     for g in _group_frames(usable, models, cfg):
         try:
@@ -253,6 +260,6 @@ def scene_layouts(ds: BopDataset, split: str, scene_id: int, cfg: LayoutConfig |
             meta |= {"residual_m": est.residual_m, "inliers": est.inliers, "camera_height_m": est.camera_height_m,
                      "world": {k: v for k, v in est.to_json().items() if k != "T_world_from_cam"}}
         # Named by its first frame, so a layout computed alone (one work unit) has the same key.
-        key = f"{ds.name}/{split}/{scene_id:06d}/layout_{views[0].im_id:06d}"
+        key = f"{ds.name}/{split_part}/{scene_id:06d}/layout_{views[0].im_id:06d}"
         out.append(Layout(key, objects, views, pts_w, "given" if est is None else est.source, meta))
     return out
