@@ -71,6 +71,8 @@ def points_hit_masks(uv_px: np.ndarray, mask_index: np.ndarray, rles: Sequence[d
     hit = np.zeros(n, dtype=bool)
     if n == 0 or len(rles) == 0:
         return hit
+    rles, unique_of = _unique_masks(rles)
+    mask_index = unique_of[np.asarray(mask_index, dtype=np.int64)]
     counts = decode_counts(rles)
     sizes = np.array([r["size"] for r in rles], dtype=np.int64).reshape(-1, 2)  # (H, W)
     area = sizes[:, 0] * sizes[:, 1]
@@ -84,6 +86,23 @@ def points_hit_masks(uv_px: np.ndarray, mask_index: np.ndarray, rles: Sequence[d
         hit[sl] = _hits(np.asarray(uv_px[sl], dtype=np.float64), np.asarray(mask_index[sl]),
                         np.asarray(radius_px[sl], dtype=np.float64), sizes, offset, ends, first_run, nruns)
     return hit
+
+
+def _unique_masks(rles: Sequence[dict]) -> tuple[list[dict], np.ndarray]:
+    """The distinct masks (compressed ones by their string and size; others each their own) and the
+    index (len(rles),) of each mask among them: an image's masks recur in many of its questions."""
+    first: dict[tuple, int] = {}
+    unique: list[dict] = []
+    index = np.empty(len(rles), dtype=np.int64)
+    for i, r in enumerate(rles):
+        c = r["counts"]
+        key = (c, tuple(r["size"])) if isinstance(c, (str, bytes)) else (i,)
+        k = first.get(key)
+        if k is None:
+            k = first[key] = len(unique)
+            unique.append(r)
+        index[i] = k
+    return unique, index
 
 
 def _hits(uv: np.ndarray, mi: np.ndarray, rad: np.ndarray, sizes: np.ndarray, offset: np.ndarray,

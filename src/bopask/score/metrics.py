@@ -92,30 +92,23 @@ def rearrangement_metrics(pred: Sequence[np.ndarray], blockers: Sequence[Sequenc
     (their `mask_rle`, dilated by 1% of the image diagonal). Recall is NaN without blockers,
     precision NaN without predicted points."""
     n = len(pred)
-    rles: list[dict] = []
-    q_uv, q_mask, q_rad, q_point = [], [], [], []
-    point_base = np.zeros(n + 1, dtype=np.int64)
-    blk_base = np.zeros(n + 1, dtype=np.int64)
-    for i, (pts, blk) in enumerate(zip(pred, blockers, strict=True)):
-        point_base[i + 1] = point_base[i] + len(pts)
-        blk_base[i + 1] = blk_base[i] + len(blk)
-        r = BLOCKER_DILATION * float(np.hypot(*image_size[i]))
-        rles.extend(b["mask_rle"] for b in blk)
-        for k, p in enumerate(pts):
-            for j in range(len(blk)):
-                q_uv.append(p)
-                q_mask.append(blk_base[i] + j)
-                q_rad.append(r)
-                q_point.append(point_base[i] + k)
-    hit = points_hit_masks(np.asarray(q_uv, dtype=np.float64).reshape(-1, 2), np.asarray(q_mask, dtype=np.int64),
-                           rles, np.asarray(q_rad, dtype=np.float64))
-    q_mask_a, q_point_a = np.asarray(q_mask, dtype=np.int64), np.asarray(q_point, dtype=np.int64)
+    npt = np.fromiter(map(len, pred), dtype=np.int64, count=n)
+    nb = np.fromiter(map(len, blockers), dtype=np.int64, count=n)
+    point_base = np.concatenate([[0], np.cumsum(npt)])
+    blk_base = np.concatenate([[0], np.cumsum(nb)])
+    rles = [b["mask_rle"] for blk in blockers for b in blk]
+    pts = np.concatenate([np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in pred]) if n else np.zeros((0, 2))
+    r = BLOCKER_DILATION * np.hypot(image_size[:, 0], image_size[:, 1]) if n else np.zeros(0)
+    # one query per (record, its point k, its blocker j), k-major as the records list them
+    q_point = np.repeat(np.arange(int(point_base[-1])), np.repeat(nb, npt))
+    q_rec = np.repeat(np.arange(n), npt * nb)
+    q_first = np.repeat(np.cumsum(npt * nb) - npt * nb, npt * nb)
+    q_mask = blk_base[q_rec] + (np.arange(len(q_rec)) - q_first) % np.maximum(nb[q_rec], 1)
+    hit = points_hit_masks(pts[q_point], q_mask, rles, r[q_rec])
     blocker_hit = np.zeros(len(rles), dtype=bool)
-    np.logical_or.at(blocker_hit, q_mask_a[hit], True)
+    np.logical_or.at(blocker_hit, q_mask[hit], True)
     point_hit = np.zeros(int(point_base[-1]), dtype=bool)
-    np.logical_or.at(point_hit, q_point_a[hit], True)
-    nb = np.diff(blk_base)
-    npt = np.diff(point_base)
+    np.logical_or.at(point_hit, q_point[hit], True)
     hb = np.bincount(np.repeat(np.arange(n), nb), weights=blocker_hit, minlength=n)
     hp = np.bincount(np.repeat(np.arange(n), npt), weights=point_hit, minlength=n)
     recall = np.where(nb > 0, 100.0 * hb / np.maximum(nb, 1), np.nan)

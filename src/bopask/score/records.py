@@ -9,6 +9,8 @@ from typing import Any
 
 from bopask.errors import InputError
 
+_RECORD_KEYS = frozenset(("id", "type", "image_size", "target"))
+
 
 def qa_files(out: Path) -> list[Path]:
     """The record files of a dataset written by `generate`, in name order."""
@@ -30,7 +32,7 @@ def iter_records(out: Path) -> Iterator[dict[str, Any]]:
                     rec = json.loads(line)
                 except json.JSONDecodeError as e:
                     raise InputError(f"line {lineno}: not JSON ({e.msg})", path) from None
-                if not isinstance(rec, dict) or not {"id", "type", "image_size", "target"} <= rec.keys():
+                if not isinstance(rec, dict) or not _RECORD_KEYS <= rec.keys():
                     raise InputError(f"line {lineno}: not a question-answer record (needs id, type, "
                                      "image_size, target)", path)
                 yield rec

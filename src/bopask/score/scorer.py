@@ -6,17 +6,19 @@
 
 from __future__ import annotations
 
+import gc
 import math
 from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from bopask.score import metrics
+from bopask.score.batch_parse import PointAnswers, read_labels, read_point_answers
 from bopask.score.dialects import check_dialect, detect_dialect
-from bopask.score.formats import QA_TYPES, target_points
-from bopask.score.parse import parse_answer, parse_grasp_published
+from bopask.score.formats import GRASP_KEYS, QA_TYPES
 
 METRIC_VERSION = 1
 METRICS: dict[str, tuple[str, ...]] = {
@@ -28,16 +30,23 @@ BY_KEYS = ("scene", "dataset")
 
 @dataclass
 class TypeScores:
-    """The scored samples of one question type, in record order; `values` maps metric → (n,) array."""
+    """The scored samples of one question type, in record order; `values` maps metric → (n,) array.
+
+    Filled record by record (`ids` … `dialects`), then read all at once: `points` (the lenient reading,
+    point types), `published` (BOP-Ask's grasp reading), `labels` (yes/no types), `valid` (n,) bool.
+    """
 
     ids: list[str] = field(default_factory=list)
     groups: list[tuple[str, str, Any]] = field(default_factory=list)  # (dataset, split, scene_id)
-    valid: list[bool] = field(default_factory=list)
-    parsed: list[Any] = field(default_factory=list)
-    parsed_published: list[Any] = field(default_factory=list)
-    gt: list[Any] = field(default_factory=list)
+    texts: list[Any] = field(default_factory=list)
+    targets: list[Any] = field(default_factory=list)  # the part its metrics read (`_KEPT`)
     size: list[tuple[int, int]] = field(default_factory=list)
+    dialects: list[str] = field(default_factory=list)  # "" for yes/no types
     missing: int = 0
+    points: PointAnswers | None = None
+    published: PointAnswers | None = None
+    labels: list[bool | None] = field(default_factory=list)
+    valid: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     values: dict[str, np.ndarray] = field(default_factory=dict)
 
 
@@ -57,14 +66,6 @@ def _group_key(group: tuple[str, str, Any], by: str) -> str:
     return f"{ds}/{split}/" + (f"{scene:06d}" if isinstance(scene, int) else str(scene))
 
 
-def _gt_of(qa_type: str, target: dict) -> Any:
-    if qa_type in ("spatial", "depth"):
-        return bool(target["label"])
-    if qa_type == "rearrangement":
-        return target["blockers"]
-    return target_points(qa_type, target)
-
-
 def score_predictions(records: Iterable[dict], predictions: dict[str, Any], coords: str | None = None) -> Scored:
     """Parse and score every record that has a prediction.
 
@@ -73,67 +74,119 @@ def score_predictions(records: Iterable[dict], predictions: dict[str, Any], coor
     """
     if coords is not None:
         check_dialect(coords)
-    types = {t: TypeScores() for t in QA_TYPES}
+    with _cyclic_gc_paused():
+        return _score_all(records, predictions, coords)
+
+
+@contextmanager
+def _cyclic_gc_paused() -> Iterator[None]:
+    """Pause Python's cycle collector: parsed JSON holds no cycles, and with a million records kept its
+    full passes would cost more than the scoring (reference counting still frees everything)."""
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
+def _score_all(records: Iterable[dict], predictions: dict[str, Any], coords: str | None) -> Scored:
+    rows: dict[str, list[tuple]] = {t: [] for t in QA_TYPES}
+    missing = dict.fromkeys(QA_TYPES, 0)
     order: list[tuple[str, int]] = []
-    seen = 0
-    for rec in records:
+    absent = object()
+    for rec in records:  # one small tuple per record here; the columns are split per type below
         t = rec["type"]
-        if t not in types:
+        r = rows.get(t)
+        if r is None:
             continue
-        ts = types[t]
-        if rec["id"] not in predictions:
-            ts.missing += 1
+        text = predictions.get(rec["id"], absent)
+        if text is absent:
+            missing[t] += 1
             continue
-        seen += 1
-        text = predictions[rec["id"]]
-        size = (int(rec["image_size"][0]), int(rec["image_size"][1]))
-        dialect = coords or detect_dialect(str(rec.get("question", "")), size)
-        p = parse_answer(t, text, size, dialect)
-        order.append((t, len(ts.ids)))
-        ts.ids.append(rec["id"])
-        ts.groups.append((rec.get("dataset", "?"), rec.get("split", "?"), rec.get("scene_id")))
-        ts.valid.append(p.valid)
-        ts.parsed.append(p.label if t in ("spatial", "depth") else p.points)
-        if t == "grasp":
-            ts.parsed_published.append(parse_grasp_published(text, size, dialect))
-        ts.gt.append(_gt_of(t, rec["target"]))
-        ts.size.append(size)
-    for t, ts in types.items():
+        wh = rec["image_size"]
+        size = (int(wh[0]), int(wh[1]))
+        if t in _LABEL_TYPES:
+            dialect = ""
+        else:
+            dialect = coords or detect_dialect(str(rec.get("question", "")), size)
+        order.append((t, len(r)))
+        # only the part of the target the metrics read is kept: a million whole records do not fit the cache
+        r.append((rec["id"], (rec.get("dataset", "?"), rec.get("split", "?"), rec.get("scene_id")), text,
+                  _KEPT[t](rec["target"]), size, dialect))
+    types = {}
+    for t in QA_TYPES:
+        types[t] = ts = _collect(rows.pop(t), missing[t])
         if ts.ids:
+            _read_answers(t, ts)
             ts.values = _score_type(t, ts)
-    return Scored(types, len(predictions) - seen, order)
+        ts.targets = []  # scored: let them go before the cycle collector resumes and walks them
+    return Scored(types, len(predictions) - len(order), order)
 
 
-def _stack(points: list[np.ndarray | None], valid: list[bool], k: int) -> np.ndarray:
-    out = np.full((len(points), k, 2), np.nan)
-    for i, (p, v) in enumerate(zip(points, valid, strict=True)):
-        if v and p is not None and len(p) == k:
-            out[i] = p
+_LABEL_TYPES = ("spatial", "depth")
+# the part of a record's target that its type's metrics read
+_KEPT = {"pose": lambda tg: tg["corners_2d"], "grasp": lambda tg: [tg["points_2d"][k] for k in GRASP_KEYS],
+         "trajectory": lambda tg: tg["path_2d"], "rearrangement": lambda tg: tg["blockers"],
+         "spatial": lambda tg: bool(tg["label"]), "depth": lambda tg: bool(tg["label"])}
+
+
+def _collect(rows: list[tuple], missing: int) -> TypeScores:
+    """One type's records as columns."""
+    if not rows:
+        return TypeScores(missing=missing)
+    ids, groups, texts, targets, size, dialects = (list(c) for c in zip(*rows, strict=True))
+    return TypeScores(ids=ids, groups=groups, texts=texts, targets=targets, size=size, dialects=dialects,
+                      missing=missing)
+
+
+def _read_answers(t: str, ts: TypeScores) -> None:
+    if t in _LABEL_TYPES:
+        ts.labels = read_labels(ts.texts)
+        ts.valid = np.array([p is not None for p in ts.labels], dtype=bool)
+    else:
+        ts.points, ts.published = read_point_answers(t, ts.texts, ts.size, ts.dialects)
+        ts.valid = ts.points.valid
+
+
+def _stack(a: PointAnswers, valid: np.ndarray, k: int) -> np.ndarray:
+    """(n, k, 2) [px]: each valid answer of exactly k points, NaN elsewhere."""
+    out = np.full((len(valid), k, 2), np.nan)
+    take = np.flatnonzero(valid & (a.counts == k))
+    rows = (a.offsets[take][:, None] + np.arange(k)[None, :]).ravel()
+    out[take] = a.points[rows].reshape(-1, k, 2)
     return out
 
 
+def _gt_points(targets: list[Any]) -> np.ndarray:
+    """(n, k, 2) [px] of a fixed-size type (pose 8, grasp 5) in answer order, as `target_points` lists them."""
+    return np.asarray(targets, dtype=np.float64).reshape(len(targets), -1, 2)
+
+
 def _score_type(t: str, ts: TypeScores) -> dict[str, np.ndarray]:
-    valid = np.array(ts.valid, dtype=bool)
+    valid = ts.valid
     size = np.array(ts.size, dtype=np.float64)
     if t == "pose":
-        return {"iou": metrics.pose_iou(_stack(ts.parsed, ts.valid, 8), np.stack(ts.gt), valid)}
+        return {"iou": metrics.pose_iou(_stack(ts.points, valid, 8), _gt_points(ts.targets), valid)}
     if t == "grasp":
-        gt = np.stack(ts.gt)
-        pub = _stack(ts.parsed_published, [p is not None for p in ts.parsed_published], 5)
-        nce = metrics.grasp_nce(pub, gt, size)
-        sym = metrics.grasp_nce_sym(_stack(ts.parsed, ts.valid, 5), gt)
+        gt = _gt_points(ts.targets)
+        nce = metrics.grasp_nce(_stack(ts.published, ts.published.valid, 5), gt, size)
+        sym = metrics.grasp_nce_sym(_stack(ts.points, valid, 5), gt)
         return {"nce": nce, "sr": 100.0 * (nce < metrics.NCE_SUCCESS),
                 "nce_sym": sym, "sr_sym": 100.0 * (sym < metrics.NCE_SUCCESS)}
     if t == "trajectory":
-        sr, dist = metrics.trajectory_metrics([p if v else None for p, v in zip(ts.parsed, ts.valid, strict=True)],
-                                              ts.gt, size)
+        gt = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in ts.targets]
+        sr, dist = metrics.trajectory_metrics([ts.points.of(i) if v else None for i, v in enumerate(valid.tolist())],
+                                              gt, size)
         return {"sr": sr, "dist_px": dist}
     if t == "rearrangement":
-        pts = [p if v else np.zeros((0, 2)) for p, v in zip(ts.parsed, ts.valid, strict=True)]
-        recall, precision = metrics.rearrangement_metrics(pts, ts.gt, size)
+        empty = np.zeros((0, 2))
+        pts = [ts.points.of(i) if v else empty for i, v in enumerate(valid.tolist())]
+        recall, precision = metrics.rearrangement_metrics(pts, ts.targets, size)
         return {"recall": recall, "precision": precision}
-    return {"accuracy": metrics.label_accuracy([p if v else None for p, v in zip(ts.parsed, ts.valid, strict=True)],
-                                               ts.gt)}
+    return {"accuracy": metrics.label_accuracy([p if v else None for p, v in zip(ts.labels, valid.tolist(), strict=True)],
+                                               ts.targets)}
 
 
 def _mean(a: np.ndarray) -> float | None:
@@ -142,7 +195,7 @@ def _mean(a: np.ndarray) -> float | None:
 
 
 def _type_summary(t: str, ts: TypeScores, sel: np.ndarray | None = None) -> dict[str, Any]:
-    valid = np.array(ts.valid, dtype=bool)
+    valid = ts.valid
     if sel is not None:
         valid = valid[sel]
     out: dict[str, Any] = {"n": int(len(valid)), "invalid": int((~valid).sum())}
@@ -182,12 +235,13 @@ def _points_json(p: np.ndarray | None) -> list | None:
 
 def per_sample_rows(scored: Scored) -> Iterator[dict[str, Any]]:
     """One row per scored record, in record order: id, type, valid, parsed (points [px] or label), metrics."""
+    valid = {t: ts.valid.tolist() for t, ts in scored.types.items()}
     for t, i in scored.order:
         ts = scored.types[t]
-        row: dict[str, Any] = {"id": ts.ids[i], "type": t, "valid": ts.valid[i]}
-        row["parsed"] = ts.parsed[i] if t in ("spatial", "depth") else _points_json(ts.parsed[i])
+        row: dict[str, Any] = {"id": ts.ids[i], "type": t, "valid": valid[t][i]}
+        row["parsed"] = ts.labels[i] if t in ("spatial", "depth") else _points_json(ts.points.of(i))
         if t == "grasp":
-            row["parsed_published"] = _points_json(ts.parsed_published[i])
+            row["parsed_published"] = _points_json(ts.published.of(i))
         for m in METRICS[t]:
             row[m] = _json_num(ts.values[m][i])
         yield row
