@@ -79,9 +79,9 @@ def test_synth_captures_single_view(synth_root: Path, tmp_path: Path) -> None:
             t = check(truth, i, object_grasps(lay, i), table_z=-0.002)
             total = {q: total[q] + t[q] for q in total}
     print("synth captures:", total)
-    # One view: a hidden side guessed as a prism (a jar seen as a sliver) misplaces some contacts and
-    # misses parts of neighbours (measured: contacts 79%, friction 88%, object-free 86%).
-    assert_rates(total, 0.75, 0.85)
+    # One view: a hidden contact must lie on a fitted axis of revolution or on a wall the top face pins
+    # down, and a guessed neighbour's camera shadow counts as occupied (measured: 32/33, 33/33, 32/33).
+    assert_rates(total, 0.95, 0.95)
 
 
 def test_grasps_command_json(synth_root: Path, tmp_path: Path) -> None:

@@ -87,7 +87,7 @@ def test_antipodal_backend_on_a_box_grasps_its_narrow_side() -> None:
     assert grasps and all(g.width_m == pytest.approx(0.05, abs=0.004) for g in grasps[:5])
     for g in grasps[:5]:
         assert abs(g.T_world_from_grasp[0, 0]) > 0.95  # closing along the box's x (within the 18° cone)
-        assert np.all(np.abs(np.abs(g.contacts_world[:, 0]) - 0.025) < 1e-9)  # contacts on the x faces
+        assert np.all(np.abs(np.abs(g.contacts_world[:, 0]) - 0.025) < 1e-6)  # on the x faces (float32 maths)
     assert [g.score for g in grasps] == sorted((g.score for g in grasps), reverse=True)
     again = AntipodalBackend(seed=3).propose(pts, nrm)
     assert all(np.array_equal(a.T_world_from_grasp, b.T_world_from_grasp) for a, b in zip(grasps, again, strict=True))
@@ -127,3 +127,21 @@ def test_learned_backend_needs_local_weights_and_converts_hand_poses(tmp_path) -
     g = LearnedGraspBackend("m2t2", weights, predict).propose(np.zeros((5, 3)))[0]
     assert np.allclose(g.T_world_from_grasp[:3, 3], [0, 0, 0.1034])  # flange → fingertips (Franka TCP)
     assert np.allclose(grasp_from_hand_pose(T_hand, 0.04, 0.7).contacts_world[:, 0], [-0.02, 0.02])
+
+
+def test_axis_from_normals_on_a_sliver_of_a_jar_and_not_on_a_box_face() -> None:
+    """A 40° sliver of a 35 mm jar side (too short an arc for the circle fit) still fixes its axis from the
+    normals; a flat box face (parallel normals) fixes none."""
+    from bopask.grasp.single_view import axis_from_normals, fit_vertical_axis
+
+    rng = np.random.default_rng(0)
+    th = rng.uniform(np.deg2rad(-20), np.deg2rad(20), 300)
+    z = rng.uniform(0.005, 0.09, 300)
+    c = np.array([0.2, -0.1])
+    n = np.stack([np.cos(th), np.sin(th), 0 * th], 1) + rng.normal(0, 0.02, (300, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    p = np.stack([c[0] + 0.035 * np.cos(th), c[1] + 0.035 * np.sin(th), z], 1) + rng.normal(0, 0.0005, (300, 3))
+    assert fit_vertical_axis(p, n) is None
+    assert np.linalg.norm(axis_from_normals(p, n) - c) < 0.002
+    face = np.stack([np.full(300, 0.1), rng.uniform(-0.05, 0.05, 300), z], 1)
+    assert axis_from_normals(face, np.tile([1.0, 0, 0], (300, 1)) + rng.normal(0, 0.02, (300, 3))) is None

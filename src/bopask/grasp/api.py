@@ -24,6 +24,7 @@ from bopask.grasp.types import Grasp
 from bopask.scene import Layout, SceneObject
 
 OWN_POINTS_M = 0.005  # scene-cloud points this close to the grasped object's own points are that object
+SHADOW_STEP_M = 0.006  # spacing of the samples standing for a neighbour's unseen space
 
 
 @dataclass(frozen=True)
@@ -39,6 +40,7 @@ class GraspConfig(SamplerParams):
     collision_tol_m: float = 0.001  # mesh tests may report boxes this close to a neighbour as hits
     prefer_above: float = 0.3  # score weight of approaching downwards
     prefer_camera: float = 0.2  # score weight of approaching along the camera's line of sight
+    shadow_m: float = 0.15  # a mesh-less neighbour occupies its camera shadow up to this far (horizontally) behind it
     seed: int = 0
 
     def sampler_params(self) -> SamplerParams:
@@ -54,7 +56,7 @@ EDGE_ANGLE_DEG = 45.0
 def _surface(obj: SceneObject, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Surface samples (n, 3) [m, model frame] with unit normals averaged over NORMAL_RADIUS_M and over
     CHECK_RADIUS_M of surface (n, 3) each, and edge flags (n,) bool (facets facing the opposite way, the
-    far side of a thin wall, do not count). Cached on the model."""
+    far side of a thin wall, count in neither). Cached on the model."""
     assert obj.model is not None
     key = ("grasp_surface", n, seed)
     if key not in obj.model._cache:
@@ -63,9 +65,11 @@ def _surface(obj: SceneObject, n: int, seed: int) -> tuple[np.ndarray, np.ndarra
         dense, dface = trimesh.sample.sample_surface(mesh, 8 * n, seed=seed + 1)
         dist, idx = cKDTree(dense).query(p, k=64, distance_upper_bound=NORMAL_RADIUS_M)
         fn = np.asarray(mesh.face_normals)
+        # Facets facing away from the sample's own are the far side of a thin wall (a bowl's), not its surface.
+        same_side = np.einsum("nki,ni->nk", fn[dface[np.where(np.isfinite(dist), idx, 0)]], fn[face]) > -0.5
         out = []
         for radius in (NORMAL_RADIUS_M, CHECK_RADIUS_M):
-            w = dist <= radius
+            w = (dist <= radius) & same_side
             nrm = (fn[dface[np.where(w, idx, 0)]] * w[..., None]).sum(1) + fn[face]
             out.append(nrm / np.linalg.norm(nrm, axis=1, keepdims=True))
         dots = np.einsum("nki,ni->nk", fn[dface[np.where(np.isfinite(dist), idx, 0)]], out[0])
@@ -121,8 +125,12 @@ def _local_grasps(layout: Layout, obj: SceneObject, gripper: Gripper, cfg: Grasp
     if len(cloud.points) < 10:
         return GraspSet(np.zeros((0, 4, 4)), np.zeros(0), np.zeros((0, 2, 3)), np.zeros((0, 2, 3)), np.zeros(0))
     edge = edge_flags(cloud.points, cloud.normals, EDGE_RADIUS_M, EDGE_ANGLE_DEG)
-    return sample_grasps(cloud.points, cloud.normals, gripper, params, np.random.default_rng([cfg.seed, obj.obj_id]),
-                         pair_points=~edge, edge_points=edge)
+    supported = np.ones(len(cloud.points), bool) if cloud.supported is None else cloud.supported
+    gs = sample_grasps(cloud.points, cloud.normals, gripper, params, np.random.default_rng([cfg.seed, obj.obj_id]),
+                       pair_points=~edge & supported, edge_points=edge)
+    # A finger closing on a guessed wall that no measurement pins down may close on nothing.
+    near = cKDTree(cloud.points).query(gs.contacts.reshape(-1, 3))[1].reshape(-1, 2) if len(gs) else np.zeros((0, 2), int)
+    return gs.take(np.flatnonzero(supported[near].all(1)))
 
 
 def approach_preference(T_world_from_grasp: np.ndarray, viewpoint: np.ndarray | None, cfg: GraspConfig
@@ -210,6 +218,27 @@ def _cloud_tree(layout: Layout, obj: SceneObject, cfg: GraspConfig) -> tuple[np.
     return cache[obj.key]
 
 
+def _obstacle_tree(layout: Layout, obj: SceneObject, cfg: GraspConfig) -> tuple[np.ndarray, cKDTree | None]:
+    """A mesh-less neighbour as an obstacle: its completed cloud, plus, when part of that is a guess no
+    measurement pins down, the camera's shadow behind its measured points (to the table, or as far
+    horizontally as the completed object is wide, at most cfg.shadow_m: its unseen back may be anywhere
+    there), (M, 3) [m, world] and their KD-tree, cached in layout.meta."""
+    from bopask.plan.shadow import shadow_points
+
+    cache = layout.meta.setdefault("grasp_obstacle_trees", {})
+    if obj.key not in cache:
+        cloud = _capture_cloud(layout, obj)
+        pts = cloud.points
+        vp = _viewpoint(layout)
+        guessed = cloud.supported is not None and not cloud.supported.all()  # a fitted axis needs no shadow
+        if guessed and vp is not None and obj.points_world is not None and len(obj.points_world):
+            extent = min(float(np.ptp(pts[:, :2], axis=0).max()), cfg.shadow_m) if len(pts) else cfg.shadow_m
+            shadow = shadow_points(obj.points_world, vp, extent, SHADOW_STEP_M)
+            pts = np.concatenate([pts, shadow[shadow[:, 2] > cfg.table_clearance_m]])
+        cache[obj.key] = (pts, cKDTree(pts) if len(pts) else None)
+    return cache[obj.key]
+
+
 def _object_radius(layout: Layout, j: int, cfg: GraspConfig) -> tuple[np.ndarray, float]:
     """Centre (3,) [m, world] and radius [m] of a ball holding object j."""
     obj = layout.objects[j]
@@ -242,7 +271,7 @@ def _hits_per_object(layout: Layout, obj_index: int, T: np.ndarray, width_m: np.
             continue
         obj = layout.objects[j]
         if obj.model is None:
-            pts, tree = _cloud_tree(layout, obj, cfg)
+            pts, tree = _obstacle_tree(layout, obj, cfg)
             if tree is not None:
                 local = crop_near(pts, T[near], gripper, tree)
                 out[near, j] = box_hits(T[near], opening[near], local, gripper).any(1)

@@ -17,6 +17,7 @@ from bopask.grasp.gripper import Gripper
 CHUNK = 256
 PATCH_M = 0.002  # the contact patch: points under a pad within this of its first touch along x ...
 PATCH_RADIUS_M = 0.01  # ... and within this of the first-touch point (one surface, not a distant one)
+LINE_COS = np.cos(np.deg2rad(10.0))  # contact samples whose line turns further from x move onto one line along x
 
 
 @dataclass(frozen=True)
@@ -121,8 +122,8 @@ def close_fingers(T_frame_from_grasp: np.ndarray, opening_m: np.ndarray, points:
         x_lo, x_hi = x_in_lo.min(1), x_in_hi.max(1)
         touch = (depth >= min_depth_m) & np.isfinite(x_lo) & np.isfinite(x_hi) & (x_hi - x_lo >= g.min_width_m)
         # Each pad's contact patch: what lies within PATCH_M of its first touch (a pad meeting a face at a
-        # slight tilt complies onto it); the contacts are the patch points nearest the line along x midway
-        # between the two patches' centres (where the squeezing force acts).
+        # slight tilt complies onto it); the squeezing force acts along the line along x midway between
+        # the two patches' centres, and the patch points nearest it carry the contacts' normals.
         first_lo, first_hi = local[rows, np.argmin(x_in_lo, 1)], local[rows, np.argmax(x_in_hi, 1)]
         patch_lo = (x_in_lo <= x_lo[:, None] + PATCH_M) & (
             np.linalg.norm(local - first_lo[:, None], axis=2) <= PATCH_RADIUS_M)
@@ -134,11 +135,27 @@ def close_fingers(T_frame_from_grasp: np.ndarray, opening_m: np.ndarray, points:
         n_hi = patch_hi.astype(np.float32) @ normals
         n_lo /= np.maximum(np.linalg.norm(n_lo, axis=1, keepdims=True), 1e-12)
         n_hi /= np.maximum(np.linalg.norm(n_hi, axis=1, keepdims=True), 1e-12)
-        con[sl, 0], con[sl, 1] = points[i_lo], points[i_hi]
+        # Flat pads squeeze along x: where the two nearest samples lie off one line along x (across a thin
+        # wall, a sample spacing turns their line far off the normals) the contacts move onto the line
+        # midway, where it meets each nearest sample's tangent plane.
+        c_pts = np.stack([points[i_lo], points[i_hi]], 1)
+        d = c_pts[:, 1] - c_pts[:, 0]
+        d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
+        oblique = np.einsum("gi,gi->g", d, T[:, :3, 0]) < LINE_COS
+        supported = np.ones(len(T), bool)  # the tangent plane meets the line within PATCH_M of its sample
+        for side, i_side, n_side in ((0, i_lo, n_lo), (1, i_hi, n_hi)):
+            n_loc = np.einsum("gji,gj->gi", T[:, :3, :3], n_side)  # the patch normal in the grasp frame
+            off_y, off_z = mid[:, 0] - ly[rows, i_side], mid[:, 1] - lz[rows, i_side]
+            nx = np.where(n_loc[:, 0] < 0, -1, 1) * np.maximum(np.abs(n_loc[:, 0]), 0.5)
+            dx = (n_loc[:, 1] * off_y + n_loc[:, 2] * off_z) / nx
+            supported &= np.abs(dx) <= PATCH_M / 2
+            c_local = np.stack([lx[rows, i_side] - dx, mid[:, 0], mid[:, 1] + depth], 1).astype(float)
+            on_line = T[:, :3, 3] + np.einsum("gij,gj->gi", T[:, :3, :3], c_local)
+            c_pts[:, side] = np.where(oblique[:, None], on_line, c_pts[:, side])
+        con[sl] = c_pts
         nor[sl, 0], nor[sl, 1] = n_lo, n_hi
         width[sl] = np.where(touch, x_hi - x_lo, 0)
-        d = points[i_hi] - points[i_lo]
-        d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
+        d = np.where(oblique[:, None], T[:, :3, 0], d)
         # Inward normal −n must point along +d̂ at the left contact and along −d̂ at the right one; both the
         # contact point's own normal and its patch's mean must pass.
         cos_lo = np.minimum(-np.einsum("gi,gi->g", normals[i_lo], d), -np.einsum("gi,gi->g", n_lo, d))
@@ -156,6 +173,6 @@ def close_fingers(T_frame_from_grasp: np.ndarray, opening_m: np.ndarray, points:
             cos[sl] = np.where(edge_points[i_lo] | edge_points[i_hi], -1.0, cos[sl])
         shift = np.where(touch, (np.where(touch, x_lo, 0) + np.where(touch, x_hi, 0)) / 2, 0).astype(np.float32)
         T_out[sl, :3, 3] += shift[:, None] * T[:, :3, 0] + np.where(touch, depth, 0)[:, None] * T[:, :3, 2]
-        ok[sl] = touch & ~_self_collision(lx - shift[:, None], ly, lz, half, g)
+        ok[sl] = touch & (supported | ~oblique) & ~_self_collision(lx - shift[:, None], ly, lz, half, g)
     ok[~reach] = False
     return Closure(T_out, width, con, nor, np.where(ok, cos, -1.0), ok)

@@ -29,6 +29,7 @@ class SamplerParams:
     max_depth_m: float = 0.02  # ... and at most this far, as deep as the palm allows
     mu: float = 0.5  # friction coefficient of the force-closure test
     min_cone_margin: float = 0.0  # required friction-cone margin (1 − angle / atan μ): slack for normal errors
+    min_clearance_m: float = 0.002  # widest pair: the full stroke less this on each side (the tea box's 75 mm)
 
 
 @dataclass(frozen=True)
@@ -91,7 +92,7 @@ def sample_grasps(points: np.ndarray, normals: np.ndarray, gripper: Gripper, par
     """
     sel = np.ones(len(points), bool) if pair_points is None else pair_points
     pairs, _, _ = antipodal_pairs(points[sel], normals[sel], fibonacci_hemisphere(params.n_axes),
-                                  gripper.min_width_m, gripper.max_width_m - 2 * gripper.clearance_m, rng,
+                                  gripper.min_width_m, gripper.max_width_m - 2 * params.min_clearance_m, rng,
                                   params.normal_dot_min, params.max_side, params.pairs_per_axis,
                                   average=params.average_pair)
     T, pair = frames_around_axes(pairs, params.n_approaches)

@@ -4,9 +4,10 @@ Normals are re-estimated from the object's own points only (so the table and the
 in at the silhouette) and marked unreliable at grazing view angles, at the rim of the observed patch
 (depth edges, where flying pixels live) and where the neighbourhood is not a surface.
 The hidden side is hypothesised from a fitted primitive: a surface of revolution about a vertical axis
-when the sides fit one (cans, bottles, jars, bowls standing on the table), otherwise the vertical prism
-over the object's footprint (boxes, and anything else standing on its base). The world is z-up with
-the table at z = 0.
+when the sides fit one (cans, bottles, jars, bowls standing on the table; from the points' circle, or
+from their normals when only a sliver is seen), otherwise the vertical prism over the object's
+footprint (boxes, and anything else standing on its base), whose hidden walls count as supported only
+where the measured top face reaches them. The world is z-up with the table at z = 0.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from scipy.spatial import ConvexHull, QhullError, cKDTree
 from bopask.perception.cloud import voxel_down_normals
 
 MIN_Z_M = 0.003  # object points this close to the table are table or mask leakage
+SUPPORT_M = 0.008  # a hidden wall this close in plan to a measured point is where the measurement ends
 
 
 @dataclass(frozen=True)
@@ -29,6 +31,7 @@ class ObjectCloud:
     normals: np.ndarray  # (N, 3) unit outward normals
     observed: np.ndarray  # (N,) bool: True for measured points
     primitive: str  # "revolution" | "prism" | "none"
+    supported: np.ndarray | None = None  # (N,) bool: measured, or hidden where the evidence fixes it (None: all)
 
 
 def local_normals(points: np.ndarray, viewpoint: np.ndarray, k: int = 24, radius_m: float = 0.012,
@@ -97,6 +100,32 @@ def fit_vertical_axis(points: np.ndarray, normals: np.ndarray, bin_m: float = 0.
     return c
 
 
+def axis_from_normals(points: np.ndarray, normals: np.ndarray, bin_m: float = 0.01, max_rms_m: float = 0.003,
+                      max_radius_m: float = 0.15, min_side: int = 10) -> np.ndarray | None:
+    """Centre (2,) [m] of a vertical axis of revolution from the side points' normals, or None: least
+    squares of p_xy = c + r_bin · n̂_xy over points (N, 3) and unit normals (N, 3), one radius per height
+    bin of bin_m [m], accepted when the points lie at their bin's radius (rms ≤ max_rms_m, 0 < r ≤
+    max_radius_m). A sliver of a side fixes it (a jar seen past a neighbour), where a circle fit to the
+    positions alone is ill-conditioned; a flat face's parallel normals leave its rms large."""
+    side = np.abs(normals[:, 2]) < 0.7
+    if side.sum() < min_side:
+        return None
+    p = points[side]
+    n = normals[side, :2] / np.maximum(np.linalg.norm(normals[side, :2], axis=1, keepdims=True), 1e-12)
+    _, inv = np.unique(np.floor(p[:, 2] / bin_m).astype(np.int64), return_inverse=True)
+    K = int(inv.max()) + 1
+    A = np.zeros((2 * len(p), 2 + K))
+    ev = np.arange(0, 2 * len(p), 2)
+    A[ev, 0], A[ev + 1, 1] = 1, 1
+    A[ev, 2 + inv], A[ev + 1, 2 + inv] = n[:, 0], n[:, 1]
+    sol, *_ = np.linalg.lstsq(A, p[:, :2].ravel(), rcond=None)
+    c, r_bin = sol[:2], sol[2:]
+    rms = float(np.sqrt(np.mean((np.linalg.norm(p[:, :2] - c, axis=1) - r_bin[inv]) ** 2)))
+    if rms > max_rms_m or r_bin.min() <= 0 or r_bin.max() > max_radius_m:
+        return None
+    return c
+
+
 def revolve(points: np.ndarray, normals: np.ndarray, centre_xy: np.ndarray, step_deg: float = 10.0
             ) -> tuple[np.ndarray, np.ndarray]:
     """Copies of points and normals (N, 3) turned about the vertical axis through centre_xy (2,) in
@@ -146,7 +175,10 @@ def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float 
     pts = points[points[:, 2] > MIN_Z_M]
     n, ok = local_normals(pts, viewpoint)
     obs_p, obs_n = pts[ok], n[ok]
-    centre = fit_vertical_axis(obs_p, obs_n) if len(obs_p) else None
+    centre = None
+    if len(obs_p):
+        centre = fit_vertical_axis(obs_p, obs_n)
+        centre = axis_from_normals(obs_p, obs_n) if centre is None else centre
     if centre is not None:
         hid_p, hid_n = revolve(obs_p, obs_n, centre)
         primitive = "revolution"
@@ -158,7 +190,20 @@ def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float 
         far = cKDTree(obs_p).query(hid_p)[0] > 2 * spacing_m if len(obs_p) else np.ones(len(hid_p), bool)
         sel = (facing_away | far) & (hid_p[:, 2] > MIN_Z_M)
         hid_p, hid_n = voxel_down_normals(hid_p[sel], hid_n[sel], spacing_m)
+    supported = np.ones(len(hid_p), bool)
+    if primitive == "prism":
+        supported = prism_support(hid_p, obs_p, obs_n)
     P = np.concatenate([obs_p, hid_p])
     Nn = np.concatenate([obs_n, hid_n])
     observed = np.concatenate([np.ones(len(obs_p), bool), np.zeros(len(hid_p), bool)])
-    return ObjectCloud(P, Nn, observed, primitive)
+    return ObjectCloud(P, Nn, observed, primitive, np.concatenate([np.ones(len(obs_p), bool), supported]))
+
+
+def prism_support(hidden: np.ndarray, obs_p: np.ndarray, obs_n: np.ndarray, near_m: float = SUPPORT_M) -> np.ndarray:
+    """(M,) bool: hidden prism-wall points (M, 3) [m] that the measurements pin down: within near_m in plan
+    of a measured upward-facing point (obs_p, obs_n (K, 3)): the top face's far edge marks the back wall,
+    while a hull edge spanning unseen space (behind a round object, or an occluded top) has none near it."""
+    top = obs_n[:, 2] > 0.9 if len(obs_n) else np.zeros(0, bool)
+    if len(hidden) == 0 or not top.any():
+        return np.zeros(len(hidden), bool)
+    return cKDTree(obs_p[top, :2]).query(hidden[:, :2])[0] <= near_m
