@@ -95,11 +95,23 @@ def test_planned_arm_pick_and_place_on_a_synthetic_scene(synth_root) -> None:
     from bopask.sim.evaluate import dataset_layouts, layout_place_outcomes
 
     layout = next(iter(dataset_layouts(synth_root, "test")))
-    planned = [o for o in layout_place_outcomes(layout, SimConfig(), arm="mink") if o.planned]
-    assert len(planned) >= 3
-    # The arm's links sweep where the floating hand's never go (this layout: 1 of 4 vs the hand's 3 of 4).
-    assert any(o.success for o in planned), planned
-    assert all(o.error_m < 0.05 and o.reachable and not o.knocked for o in planned if o.success)
+    arm = [o for o in layout_place_outcomes(layout, SimConfig(), arm="mink") if o.planned]
+    floating = [o for o in layout_place_outcomes(layout, SimConfig()) if o.planned]
+    assert len(arm) == len(floating) >= 3
+    # Grasps and arm postures are chosen so that the links stay clear and every motion is reachable.
+    assert all(o.reachable for o in arm), arm
+    assert sum(o.success for o in arm) >= sum(o.success for o in floating) - 1, (arm, floating)
+    assert all(o.error_m < 0.05 and not o.knocked for o in arm if o.success)
+
+
+def test_grasp_summary_reports_reachability() -> None:
+    from bopask.sim.evaluate import ObjectOutcome, summarize
+
+    o = lambda top1, top5, reach: ObjectOutcome("l", 1, 0, 5, top1, top5, True, reach, True)  # noqa: E731
+    res = summarize([o(True, True, True), o(False, True, True), o(False, False, False), o(False, False, None)])
+    assert res["objects"] == 4 and res["top1_success_rate"] == 0.25 and res["top5_success_rate"] == 0.5
+    assert res["unreachable"] == 1 and res["reachable_objects"] == 2 and res["baseline_unreachable"] == 0
+    assert res["top1_success_rate_reachable"] == 0.5 and res["top5_success_rate_reachable"] == 1.0
 
 
 def test_unknown_arm_method_is_bad_input() -> None:

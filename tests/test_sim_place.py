@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 import trimesh
 
-from bopask.geometry import make_T
+from bopask.geometry import make_T, transform_points
 from bopask.scene import Layout, SceneObject
 
 pytest.importorskip("mujoco")
 
+from bopask.sim import hand  # noqa: E402
 from bopask.sim.config import SimConfig  # noqa: E402
 from bopask.sim.place import pick_and_place  # noqa: E402
 from bopask.sim.scene import build_scene  # noqa: E402
@@ -47,3 +48,22 @@ def test_planned_pick_and_place_on_a_synthetic_scene(synth_root) -> None:
     assert len(planned) >= 3
     assert sum(o.success for o in planned) >= 0.6 * len(planned), planned
     assert all(o.error_m < 0.05 for o in planned if o.success)
+
+
+def test_a_bottle_set_into_a_bowl_is_lowered_onto_its_floor_and_stands() -> None:
+    # The bowl's box top is its rim, 4 cm above its floor: a release there dropped the bottle, which fell.
+    from bopask.sim.shopping import _catalogue_model
+    from bopask.sim.trial import held
+
+    bottle, bowl = _catalogue_model(1, "ketchup bottle"), _catalogue_model(2, "bowl")
+    objs = [SceneObject(1, 0, make_T(np.eye(3), [0.0, 0.0, -bottle.vertices_m[:, 2].min()]), bottle),
+            SceneObject(2, 0, make_T(np.eye(3), [0.2, 0.0, -bowl.vertices_m[:, 2].min()]), bowl)]
+    scene = build_scene(Layout("test/bottle_and_bowl", objs, []))
+    top = float(objs[0].vertices_world()[:, 2].max())
+    rim = float(objs[1].vertices_world()[:, 2].max())
+    path = np.array([[0.0, 0.0, top + 0.05], [0.2, 0.0, rim + 0.05]])
+    r = pick_and_place(scene, 0, top_grasp((0.0, 0.0, top - 0.03), 0.03), path)
+    assert r.grasped and r.success and r.knocked == (), r
+    assert held(scene, 0) == 0  # let go, and standing upright on the bowl's floor, below its rim
+    z = transform_points(hand.body_pose(scene, scene.object_body_ids[0]), bottle.vertices_m)[:, 2]
+    assert z.min() < rim - 0.02 and z.max() - z.min() == pytest.approx(np.ptp(bottle.vertices_m[:, 2]), abs=0.005)

@@ -27,7 +27,8 @@ class SimulateGraspsConfig:
 
 
 def simulate_grasps(cfg: SimulateGraspsConfig) -> dict:
-    """SPEC figures over the split: top-1, top-5 and random-antipodal-baseline grasp success rates."""
+    """SPEC figures over the split: top-1, top-5 and random-antipodal-baseline grasp success rates, and
+    the arm's reachability (see `bopask.sim.evaluate.summarize`)."""
     from bopask.sim.config import SimConfig
     from bopask.sim.evaluate import dataset_layouts, layout_outcomes, summarize
 
@@ -76,6 +77,10 @@ def grasps_command(root: Path = typer.Argument(..., help="BOP dataset root (hold
         return
     typer.echo(f"{res['objects']} objects: top-1 {res['top1_success_rate']:.1%}, top-5 {res['top5_success_rate']:.1%}, "
                f"random antipodal {res['baseline_success_rate']:.1%}")
+    if cfg.arm != "none":
+        typer.echo(f"arm: top-1 grasp unreachable on {res['unreachable']}; over the {res['reachable_objects']} "
+                   f"reachable, top-1 {res['top1_success_rate_reachable']:.1%}, "
+                   f"top-5 {res['top5_success_rate_reachable']:.1%}")
 
 
 @dataclass(frozen=True)

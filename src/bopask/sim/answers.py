@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -13,6 +14,10 @@ from bopask.grasp.gripper import FRANKA_HAND
 from bopask.io.bop import BopDataset
 from bopask.scene import layout_from_frame
 from bopask.sim.config import SimConfig
+
+if TYPE_CHECKING:
+    from bopask.grasp.types import Grasp
+    from bopask.sim.scene import SimScene
 
 EXECUTED_TYPES = ("grasp", "trajectory")
 PATH_HEIGHT_M = 0.20  # a path whose objects are unknown is lifted to this height above the table
@@ -66,7 +71,6 @@ def execute_answers(out: Path, answers: dict[str, str], bop_root: Path | None = 
     from bopask.score.parse import parse_grasp, parse_points
     from bopask.sim.evaluate import world_of_frame
     from bopask.sim.lift import lift_grasp, lift_path
-    from bopask.sim.place import pick_and_place
     from bopask.sim.scene import build_scene
     from bopask.sim.trial import grasp_trial
 
@@ -107,11 +111,20 @@ def execute_answers(out: Path, answers: dict[str, str], bop_root: Path | None = 
                 path_ref = np.asarray(t["path_world"], float)
                 grasps = object_grasps(layout, i) if path is not None or reference else []
                 valid = path is not None
-                ok = bool(grasps) and valid and pick_and_place(scene, i, grasps[0], path, path_ref[-1, :2]).success
+                ok = bool(grasps) and valid and carried(scene, i, grasps, path, path_ref[-1, :2])
                 if reference:
-                    planned = bool(grasps) and pick_and_place(scene, i, grasps[0], path_ref).success
+                    planned = bool(grasps) and carried(scene, i, grasps, path_ref)
             outcomes.append(AnswerOutcome(r["id"], r["type"], valid, bool(ok), planned))
     return outcomes
+
+
+def carried(scene: SimScene, index: int, grasps: list[Grasp], path_world: np.ndarray, goal_xy: np.ndarray | None = None) -> bool:
+    """Whether a pick-and-place of object `index` along path_world (N, 3) [m] with the grasp and arm
+    posture `bopask.sim.place.plan_carry` picks from `grasps` (non-empty) succeeds."""
+    from bopask.sim.place import pick_and_place, plan_carry
+
+    g, posture = plan_carry(scene, index, grasps, path_world)
+    return pick_and_place(scene, index, g, path_world, goal_xy, posture).success
 
 
 def summarize_answers(outcomes: list[AnswerOutcome]) -> dict:

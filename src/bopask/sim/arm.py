@@ -28,11 +28,24 @@ from bopask.geometry import make_T
 from bopask.grasp.gripper import FRANKA_HAND, Gripper
 from bopask.scene import Layout
 from bopask.sim.config import SimConfig
-from bopask.sim.scene import Fixture, SimScene, finger_actuators_xml, hand_contents_xml, mjcf, world_xml
+from bopask.sim.scene import (
+    HAND_MASS_KG,
+    Fixture,
+    SimScene,
+    finger_actuators_xml,
+    hand_contents_xml,
+    mjcf,
+    world_xml,
+)
 
 ARM_PACKAGE = "pybullet"  # ships pybullet_data/franka_panda (the `sim` extra)
 N_JOINTS = 7
 Q_HOME = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])  # Franka's "ready" pose [rad]
+# Franka's "ready" pose, then two crouched ones (shoulder back, elbow bent more, the wrist tipped or
+# not): the forearm then comes down more steeply beside a tall neighbour. A carry is planned with the
+# first that clears (`place.plan_carry`).
+POSTURES = (Q_HOME, Q_HOME + np.array([0.0, -0.5, 0.0, -0.7, 0.0, 0.6, 0.0]),
+            Q_HOME + np.array([0.0, -0.7, 0.0, -0.7, 0.0, 0.0, 0.0]))
 ARM_CENTER_M = 0.5  # base axis to the centre of the objects' box: top-down grasps are easiest 0.3–0.7 m out
 ARM_STANDOFF_M = 0.2  # ... and at least this to its near side
 _KP_NM_RAD = 4000.0  # stiff enough to track within a millirad under a 0.5 kg load
@@ -174,6 +187,11 @@ class ArmRig:
     T_world_from_base: np.ndarray  # (4, 4)
     T_target: np.ndarray  # (4, 4) [m]
 
+    def set_posture(self, q: np.ndarray) -> None:
+        """Park the arm in q (7,) [rad] from the next reset on, and pull the IK's redundancy towards it."""
+        self.q_home = np.asarray(q, float).copy()
+        self.ik.set_posture(self.q_home)
+
     def q_command(self, data: object) -> np.ndarray:
         """The joint targets (7,) [rad] the actuators hold now."""
         return np.array(data.ctrl[self.actuator_ids])
@@ -199,10 +217,8 @@ def require_arm(method: str) -> PandaModel:
 
 def ik_model_xml(panda: PandaModel, T_world_from_base: np.ndarray, gripper: Gripper, cfg: SimConfig) -> str:
     """The arm alone with the hand's palm (no fingers, no world): what the IK solves over."""
-    from bopask.sim.scene import _HAND_MASS_KG
-
     half = (gripper.palm_width_m / 2, gripper.palm_thickness_m / 2, gripper.palm_depth_m / 2)
-    palm = (f'<geom name="palm" type="box" size="{_f(half)}" mass="{_HAND_MASS_KG}" '
+    palm = (f'<geom name="palm" type="box" size="{_f(half)}" mass="{HAND_MASS_KG}" '
             f'pos="0 0 {-gripper.finger_length_m - half[2]}"/>')
     assets, body = arm_xml(panda, T_world_from_base, palm, gripper)
     return mjcf("panda_ik", cfg, assets, body, "", _ROBOT_DEFAULT)

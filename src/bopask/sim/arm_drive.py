@@ -5,6 +5,8 @@ pick-and-place run unchanged. A Cartesian motion (S hand positions, one per phys
 kept) is solved by IK every KEY_STEPS steps, each solve started from the previous one, and the joint
 targets are interpolated linearly in between; a pose whose IK does not converge raises Unreachable.
 Reaching a new pose (the pre-grasp) goes up to a clearance height, across in joint space, then down.
+`motion_clear` dry-runs such a motion (IK only, no physics) and checks the arm against the scene, so
+that a pick-and-place can choose a grasp and posture with which the links hit nothing.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ KEY_STEPS = 10  # physics steps between IK keyframes (20 ms at the default 2 ms 
 REACH_CLEARANCE_M = 0.08  # the hand crosses over to a new pose this high above every object top
 JOINT_SPEED_RAD_S = 1.0  # peak joint speed of a joint-space move
 IK_RESTARTS = 8  # random starts (seed 0) for a pose the current joint angles do not lead to
+CHECK_STEP_M = 0.02  # a dry run checks the arm this often along a straight move
+CHECK_SWING_RAD = 0.05  # ... and a joint-space move every this much of its largest joint's turn
 _FLIP_Z = np.diag([-1.0, -1.0, 1.0, 1.0])  # a parallel-jaw grasp turned 180° about its approach is the same grasp
 
 
@@ -102,15 +106,11 @@ def _line(scene: SimScene, p_from: np.ndarray, p_to: np.ndarray) -> None:
     follow(scene, along_polyline(np.stack([p_from, p_to]), duration, scene.cfg.timestep_s))
 
 
-def reach(scene: SimScene, T_world_from_hand: np.ndarray) -> None:
-    """Bring the hand to T_world_from_hand (4, 4) (grasp frame; or the same grasp turned 180° about its
-    approach, whichever the arm reaches with less joint motion): up to REACH_CLEARANCE_M above every
-    object, across in joint space, down in a straight line. Raises Unreachable."""
+def reach_solution(scene: SimScene, T_world_from_hand: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(T (4, 4), q (7,)) that `reach` goes to for T_world_from_hand: the pose or the same grasp turned
+    180° about its approach, whichever IK reaches with less joint motion from the current targets
+    (random starts only when these fail). Raises Unreachable."""
     rig = scene.arm
-    safe_z = _top_m(scene) + REACH_CLEARANCE_M
-    p_now = rig.T_target[:3, 3]
-    if p_now[2] < safe_z:
-        _line(scene, p_now, np.array([*p_now[:2], safe_z]))
     q_now = rig.q_command(scene.data)
     lo, hi = rig.ik.model.jnt_range.T
     starts = np.concatenate([q_now[None], np.random.default_rng(0).uniform(lo, hi, (IK_RESTARTS, len(q_now)))])
@@ -125,9 +125,85 @@ def reach(scene: SimScene, T_world_from_hand: np.ndarray) -> None:
     if not options:
         raise Unreachable("no IK solution for the pose")
     _, T, q_at = min(options, key=lambda o: o[0])
+    return T, q_at
+
+
+def _above(scene: SimScene, T: np.ndarray, q_at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The pose T raised to the crossing height and its joint angles (from q_at)."""
     T_above = T.copy()
-    T_above[2, 3] = max(T[2, 3], safe_z)
-    q_above = _solve(scene, T_above, q_at).q
+    T_above[2, 3] = max(T[2, 3], _top_m(scene) + REACH_CLEARANCE_M)
+    return T_above, _solve(scene, T_above, q_at).q
+
+
+def reach(scene: SimScene, T_world_from_hand: np.ndarray) -> None:
+    """Bring the hand to T_world_from_hand (4, 4) (grasp frame; or turned, see `reach_solution`): up to
+    REACH_CLEARANCE_M above every object, across in joint space, down in a straight line. Raises
+    Unreachable."""
+    rig = scene.arm
+    safe_z = _top_m(scene) + REACH_CLEARANCE_M
+    p_now = rig.T_target[:3, 3]
+    if p_now[2] < safe_z:
+        _line(scene, p_now, np.array([*p_now[:2], safe_z]))
+    T, q_at = reach_solution(scene, T_world_from_hand)
+    T_above, q_above = _above(scene, T, q_at)
     _joint_move(scene, q_above, T_above)
     if T_above[2, 3] > T[2, 3]:
         _line(scene, T_above[:3, 3], T[:3, 3])
+
+
+def links_clear(scene: SimScene, data: object, q: np.ndarray, skip_body: int, finger_m: float | None = None) -> bool:
+    """Whether the arm at joint angles q (7,) touches nothing but body skip_body, the objects where
+    `scene.data` has them: its links (the base excluded) neither the table nor an object, its hand no
+    object (fingertips may graze the table, as the floating hand's); `data`: a scratch MjData;
+    finger_m: each finger's opening [m] (default: as in scene.data)."""
+    import mujoco
+
+    m, rig = scene.model, scene.arm
+    data.qpos[:] = scene.data.qpos
+    data.qpos[rig.qpos_adr] = q
+    if finger_m is not None:
+        data.qpos[list(scene.finger_qpos_adr)] = finger_m
+    mujoco.mj_forward(m, data)
+    B = mujoco.mjtObj.mjOBJ_BODY
+    links = {mujoco.mj_name2id(m, B, f"panda_link{k}") for k in range(1, len(q) + 1)}
+    hand = {mujoco.mj_name2id(m, B, n) for n in ("hand", "finger_left", "finger_right")}
+    n = data.ncon
+    for a, b in zip(m.geom_bodyid[data.contact.geom1[:n]], m.geom_bodyid[data.contact.geom2[:n]], strict=True):
+        for mine, other in ((a, b), (b, a)):
+            if other == skip_body or other in links or other in hand:
+                continue
+            if mine in links or (mine in hand and other != 0):
+                return False
+    return True
+
+
+def motion_clear(scene: SimScene, T_world_from_hand: np.ndarray, positions_world: np.ndarray, skip_body: int,
+                 finger_m: float | None = None) -> bool:
+    """Dry run, without physics, of `reach` to T_world_from_hand (4, 4) and then straight moves through
+    positions_world (K, 3) [m] with the orientation kept: True when IK follows every CHECK_STEP_M and the
+    arm then touches nothing but body skip_body (the carried object), its fingers open finger_m [m] each;
+    see `links_clear`."""
+    import mujoco
+
+    data = mujoco.MjData(scene.model)
+    try:
+        T, q = reach_solution(scene, T_world_from_hand)
+        T_above, q_above = _above(scene, T, q)
+    except Unreachable:
+        return False
+    q_now = scene.arm.q_command(scene.data)
+    n_swing = 1 + int(np.ceil(float(np.abs(q_above - q_now).max()) / CHECK_SWING_RAD))
+    swing = [q_now + s * (q_above - q_now) for s in np.linspace(0.0, 1.0, n_swing + 1)]
+    if not all(links_clear(scene, data, qs, skip_body, finger_m) for qs in swing):
+        return False
+    pts = np.concatenate([T_above[:3, 3][None], T[:3, 3][None], np.asarray(positions_world, float)])
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    Tk, q = T_above.copy(), q_above
+    for a, b, n in zip(pts[:-1], pts[1:], np.maximum(1, np.ceil(seg / CHECK_STEP_M)).astype(int), strict=True):
+        for s in np.arange(1, n + 1) / n:
+            Tk[:3, 3] = a + s * (b - a)
+            sol = scene.arm.ik.solve(Tk, q)
+            if not sol.converged or not links_clear(scene, data, sol.q, skip_body, finger_m):
+                return False
+            q = sol.q
+    return True

@@ -32,7 +32,8 @@ class SimConfig:
     shake_cycles: int = 2  # per world axis x, y, z
     hold_s: float = 0.2
     carry_speed_m_s: float = 0.25  # pick-and-place transport along the path
-    release_clearance_m: float = 0.01  # object bottom above the support when the fingers open
+    release_clearance_m: float = 0.01  # object bottom above the expected support before the slow descent
+    place_speed_m_s: float = 0.05  # slow descent until the carried object rests on its support
     place_tolerance_m: float = 0.05  # pick-and-place success radius (xy) around the goal
     knocked_tilt_deg: float = 30.0  # another object tilted more than this is knocked over
     knocked_shift_m: float = 0.05  # ... or moved more than this

@@ -18,7 +18,9 @@ from bopask.sim.config import SimConfig
 
 @dataclass(frozen=True)
 class ObjectOutcome:
-    """Trials on one object: top-1, any of the top 5, and one random antipodal candidate (None: no grasp)."""
+    """Trials on one object: top-1, any of the top 5, and one random antipodal candidate (None: no grasp).
+    `reachable`: the arm could reach the top-1 grasp (always True for the floating hand; None: no
+    grasp); `baseline_reachable` likewise for the baseline's candidate."""
 
     layout: str
     obj_id: int
@@ -27,6 +29,8 @@ class ObjectOutcome:
     top1: bool
     top5: bool
     baseline: bool | None
+    reachable: bool | None = None
+    baseline_reachable: bool | None = None
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -74,28 +78,39 @@ def layout_outcomes(layout: Layout, cfg: SimConfig, gripper: Gripper = FRANKA_HA
     out = []
     for i, obj in enumerate(layout.objects):
         grasps = object_grasps(layout, i, gripper)[:top_k]
-        ok = []
+        trials = []
         for g in grasps:
-            ok.append(grasp_trial(scene, i, g).success)
-            if ok[-1]:  # top-5 success needs one success; the rest would not change either figure
+            trials.append(grasp_trial(scene, i, g))
+            if trials[-1].success:  # top-5 success needs one success; the rest would not change either figure
                 break
         candidates = grasp_candidates(layout, i, gripper)
-        base = grasp_trial(scene, i, candidates[rng.integers(len(candidates))]).success if candidates else None
-        out.append(ObjectOutcome(layout.key, obj.obj_id, obj.gt_idx, len(grasps), bool(ok and ok[0]), any(ok),
-                                 base))
+        base = grasp_trial(scene, i, candidates[rng.integers(len(candidates))]) if candidates else None
+        out.append(ObjectOutcome(layout.key, obj.obj_id, obj.gt_idx, len(grasps),
+                                 bool(trials and trials[0].success), any(t.success for t in trials),
+                                 None if base is None else base.success,
+                                 trials[0].reachable if trials else None, None if base is None else base.reachable))
     return out
 
 
 def summarize(outcomes: list[ObjectOutcome]) -> dict:
-    """SPEC's `simulate grasps` figures: rates over all objects (an object without a grasp fails)."""
+    """SPEC's `simulate grasps` figures: rates over all objects (an object without a grasp fails); then
+    how many objects' top-1 grasp (and baseline candidate) the arm could not reach, and the top-1 and
+    top-5 rates over the objects whose top-1 grasp it reached (equal to the SPEC rates without an arm,
+    but for objects without a grasp)."""
     n = len(outcomes)
-    rate = lambda xs: float(np.mean(xs)) if n else 0.0  # noqa: E731
+    rate = lambda xs: float(np.mean(xs)) if len(xs) else 0.0  # noqa: E731
+    reached = [o for o in outcomes if o.reachable]
     return {"objects": n,
             "top1_success_rate": rate([o.top1 for o in outcomes]),
             "top5_success_rate": rate([o.top5 for o in outcomes]),
             "baseline_success_rate": rate([bool(o.baseline) for o in outcomes]),
             "objects_without_grasp": sum(o.n_grasps == 0 for o in outcomes),
-            "objects_without_candidate": sum(o.baseline is None for o in outcomes)}
+            "objects_without_candidate": sum(o.baseline is None for o in outcomes),
+            "unreachable": sum(o.reachable is False for o in outcomes),
+            "baseline_unreachable": sum(o.baseline_reachable is False for o in outcomes),
+            "reachable_objects": len(reached),
+            "top1_success_rate_reachable": rate([o.top1 for o in reached]),
+            "top5_success_rate_reachable": rate([o.top5 for o in reached])}
 
 
 @dataclass(frozen=True)
@@ -117,11 +132,12 @@ class PlaceOutcome:
 
 def layout_place_outcomes(layout: Layout, cfg: SimConfig, gripper: Gripper = FRANKA_HAND,
                           seed: int = 0, arm: str = "none") -> list[PlaceOutcome]:
-    """Each object i in turn carried by its best grasp along the planned path to object (i + 1) mod n
-    (`arm` as in `layout_outcomes`)."""
+    """Each object i in turn carried along the planned path to object (i + 1) mod n by its best grasp
+    (an arm's: the best it can carry the object with, see `bopask.sim.place.plan_carry`; `arm` as in
+    `layout_outcomes`)."""
     from bopask.grasp.api import object_grasps
     from bopask.plan.api import plan_path
-    from bopask.sim.place import pick_and_place
+    from bopask.sim.place import pick_and_place, plan_carry
     from bopask.sim.scene import build_scene
 
     scene = build_scene(layout, gripper, cfg, arm=arm)
@@ -133,6 +149,7 @@ def layout_place_outcomes(layout: Layout, cfg: SimConfig, gripper: Gripper = FRA
         if path is None:
             out.append(PlaceOutcome(layout.key, i, j, False, False, None, ()))
             continue
-        r = pick_and_place(scene, i, grasps[0], path)
+        g, posture = plan_carry(scene, i, grasps, path)
+        r = pick_and_place(scene, i, g, path, posture=posture)
         out.append(PlaceOutcome(layout.key, i, j, True, r.success, r.error_m, r.knocked, r.reachable))
     return out

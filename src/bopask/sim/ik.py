@@ -47,10 +47,14 @@ class ArmIk:
         self.model = model
         self._cfg = mink.Configuration(model)
         self._frame = mink.FrameTask("grasp", "site", position_cost=1.0, orientation_cost=1.0)
-        posture = mink.PostureTask(model, cost=_POSTURE_COST)
-        posture.set_target(np.asarray(q_posture, float))
-        self._tasks = [self._frame, posture]
+        self._posture = mink.PostureTask(model, cost=_POSTURE_COST)
+        self.set_posture(q_posture)
+        self._tasks = [self._frame, self._posture]
         self._limits = [mink.ConfigurationLimit(model)]
+
+    def set_posture(self, q_posture: np.ndarray) -> None:
+        """The joint angles (7,) [rad] the redundant joint is pulled towards."""
+        self._posture.set_target(np.asarray(q_posture, float))
 
     def forward(self, q: np.ndarray) -> np.ndarray:
         """T_world_from_grasp (4, 4) [m] at joint angles q (7,)."""

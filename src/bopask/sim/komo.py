@@ -48,6 +48,10 @@ class KomoIk:
     def forward(self, q: np.ndarray) -> np.ndarray:
         return self._fk.forward(q)
 
+    def set_posture(self, q_posture: np.ndarray) -> None:
+        """No effect on KOMO, which is pulled towards its start angles (kept for ArmIk's interface)."""
+        self._fk.set_posture(q_posture)
+
     def solve(self, T_world_from_grasp: np.ndarray, q0: np.ndarray, max_iters: int = 0) -> IkSolution:
         """Joint angles (7,) putting the grasp frame at T_world_from_grasp (4, 4), KOMO started from q0."""
         ry = self._ry

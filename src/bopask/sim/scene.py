@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 _PARK_Z_M = 1.5  # the hand waits this high above the table, out of reach of every object
 _FINGER_KP = 5000.0  # [N/m]: saturates at the force limit 1 mm before the target
 _FINGER_MASS_KG = 0.02
-_HAND_MASS_KG = 0.73  # Franka Hand without fingers
+HAND_MASS_KG = 0.73  # Franka Hand without fingers
 _WELD_SOLREF = "0.004 1"  # stiff: the hand tracks its target within a millimetre
 
 
@@ -96,7 +96,7 @@ def hand_contents_xml(g: Gripper, cfg: SimConfig) -> str:
             f'<geom name="finger_{side}" type="box" size="{half_t} {half_w} {half_l}" '
             f'pos="{sign * half_t} 0 {-half_l}" mass="{_FINGER_MASS_KG}" condim="4" friction="{fr}" '
             f'rgba="0.9 0.9 0.9 1"/></body>')
-    return (f'<geom name="palm" type="box" size="{_fmt(palm_half)}" mass="{_HAND_MASS_KG}" '
+    return (f'<geom name="palm" type="box" size="{_fmt(palm_half)}" mass="{HAND_MASS_KG}" '
             f'pos="0 0 {-g.finger_length_m - palm_half[2]}" rgba="0.95 0.95 0.95 1"/>' + "".join(fingers))
 
 

@@ -44,8 +44,8 @@ def grasp_and_lift(scene: SimScene, grasp: Grasp) -> None:
     approach = T[:3, 2]
     T_pre = T.copy()
     T_pre[:3, 3] = T[:3, 3] - approach * cfg.approach_m
+    hand.open_fingers(scene, (grasp.width_m + cfg.open_margin_m) / 2, teleport=True)  # an arm reaches in with them so
     hand.set_hand_pose(scene, T_pre)
-    hand.open_fingers(scene, (grasp.width_m + cfg.open_margin_m) / 2, teleport=True)
     hand.step(scene, cfg.timestep_s)
     hand.move_to(scene, T[:3, 3], cfg.approach_s)
     hand.close_fingers(scene)
