@@ -9,7 +9,7 @@ import tempfile
 import time
 from pathlib import Path
 
-SCENES, FRAMES, OBJECTS = 4, 6, 4
+SCENES, FRAMES, OBJECTS = 8, 6, 5
 
 
 def _floor(root: Path) -> tuple[int, float]:
@@ -30,11 +30,13 @@ def _floor(root: Path) -> tuple[int, float]:
 
 
 def _run(root: Path, out: Path, **kw) -> tuple[dict, float]:
+    from bopask.qa import generate as gen
     from bopask.qa.config import GenerateConfig
-    from bopask.qa.generate import generate
 
+    # Every run starts cold: no dataset reader (and so no cached model-frame grasps) kept from the last one.
+    gen._dataset.cache_clear()
     t = time.perf_counter()
-    m = generate(GenerateConfig(root=root, out=out, seed=11, progress=False, **kw))
+    m = gen.generate(GenerateConfig(root=root, out=out, seed=11, progress=False, **kw))
     return m, time.perf_counter() - t
 
 

@@ -31,6 +31,18 @@ def test_basket_slots_put_bottles_in_the_middle_and_the_rest_at_the_edges() -> N
     assert np.linalg.norm(slots[bottles[0]] - slots[bottles[1]]) >= 0.07  # two bottles do not overlap
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_basket_slots_do_not_overlap(seed: int) -> None:
+    """A 13 cm tea box set beside a middle bottle in x would land on it and knock it over."""
+    layout, roles, _ = S.shopping_layout(seed=seed)
+    slots = S.basket_slots(layout, roles)
+    half = [np.ptp(o.vertices_world()[:, :2], 0) / 2 for o in layout.objects]
+    for i in range(len(roles)):
+        for j in range(i):
+            gap = np.abs(slots[i] - slots[j]) - half[i] - half[j]
+            assert gap.max() >= 0.02, (layout.objects[i].label, layout.objects[j].label, gap)  # a finger fits
+
+
 def test_items_stand_on_their_shelves() -> None:
     layout, _, shelves = S.shopping_layout(seed=0)
     for obj, s in zip(layout.objects, shelves, strict=True):

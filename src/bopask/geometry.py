@@ -39,6 +39,12 @@ def transform_directions(T: np.ndarray, dirs: np.ndarray) -> np.ndarray:
     return dirs @ T[:3, :3].T
 
 
+def centred_K(f_px: float, width_px: int, height_px: int) -> np.ndarray:
+    """Intrinsics K (3, 3) with square pixels of focal length f_px [px] and the principal point at the
+    centre of a width_px x height_px image."""
+    return np.array([[f_px, 0.0, width_px / 2.0], [0.0, f_px, height_px / 2.0], [0.0, 0.0, 1.0]])
+
+
 def project(points_cam: np.ndarray, K: np.ndarray) -> np.ndarray:
     """Pinhole projection of points_cam (N, 3) [m] with K (3, 3); returns uv_px (N, 2).
 
@@ -83,6 +89,11 @@ def depth_to_points_image(depth_m: np.ndarray, K: np.ndarray) -> np.ndarray:
     return np.stack([(u - K[0, 2]) * z / K[0, 0], (v - K[1, 2]) * z / K[1, 1], z], axis=-1)
 
 
+def skew(v: np.ndarray) -> np.ndarray:
+    """Cross-product matrix [v]x (3, 3) of v (3,): skew(v) @ w == np.cross(v, w)."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
 def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Rodrigues rotation (3, 3) taking unit vector a (3,) onto unit vector b (3,)."""
     a = a / np.linalg.norm(a)
@@ -100,7 +111,7 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         axis /= np.linalg.norm(axis)
         return 2.0 * np.outer(axis, axis) - np.eye(3)
     k = v / s
-    Kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    Kx = skew(k)
     return np.eye(3) + s * Kx + (1 - c) * (Kx @ Kx)
 
 

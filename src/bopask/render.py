@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import open3d as o3d
 
-from bopask.geometry import project, transform_points
+from bopask.geometry import project
 
 # bop_toolkit's tolerance for calling a model pixel visible against the scene depth (calc_gt_info.py).
 VISIB_DELTA_M = 0.015
@@ -130,8 +130,3 @@ def visible_mask(model_depth_m: np.ndarray, scene_depth_m: np.ndarray, delta_m: 
     on = model_depth_m > 0
     missing = scene_depth_m <= 0
     return on & (missing | (model_depth_m - scene_depth_m <= delta_m))
-
-
-def posed_vertices(vertices_m: np.ndarray, T_cam_from_model: np.ndarray) -> np.ndarray:
-    """Model vertices (V, 3) [m] in the camera frame."""
-    return transform_points(T_cam_from_model, vertices_m)

@@ -35,6 +35,7 @@ class SceneObject:
 
     @property
     def key(self) -> tuple[int, int]:
+        """(obj_id, gt_idx): names the object among twins of the same model."""
         return (self.obj_id, self.gt_idx)
 
     def vertices_world(self) -> np.ndarray:
@@ -69,6 +70,7 @@ class View:
 
     @property
     def T_cam_from_world(self) -> np.ndarray:
+        """The inverse (4, 4) [m] of T_world_from_cam."""
         return invert_T(self.T_world_from_cam)
 
     def project_world(self, points_world: np.ndarray) -> np.ndarray:
@@ -88,6 +90,7 @@ class Layout:
     meta: dict = field(default_factory=dict)
 
     def object_index(self, obj_id: int, gt_idx: int) -> int:
+        """Index in `objects` of the object with this key; KeyError listing the keys when there is none."""
         for i, o in enumerate(self.objects):
             if o.key == (obj_id, gt_idx):
                 return i

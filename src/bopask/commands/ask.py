@@ -23,9 +23,9 @@ def ask(capture: Path = typer.Argument(..., help="capture folder (camera.json, r
 
     from bopask.qa.ask import AskConfig
     from bopask.qa.ask import ask as run
-    from bopask.qa.config import GenerateConfig
+    from bopask.qa.config import COORDS, GenerateConfig
 
-    if coords not in ("pixel", "normalized"):
+    if coords not in COORDS:
         raise InputError(f"--coords must be pixel or normalized, got {coords!r}")
     if out is not None and out.exists() and not out.is_dir():
         raise InputError("output exists and is not a folder", out)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json as _json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -15,6 +14,8 @@ from bopask.errors import InputError
 
 @dataclass(frozen=True)
 class BaselineConfig:
+    """What `bopask baseline` writes: predictions of `kind` for dataset qa into out (noise_px [px], flip: yes/no flip probability)."""
+
     qa: Path
     kind: str
     out: Path
@@ -31,19 +32,14 @@ def baseline(cfg: BaselineConfig) -> dict[str, Any]:
     from bopask.score.baseline import KINDS, baseline_predictions
     from bopask.score.dialects import DIALECTS
     from bopask.score.formats import STYLES
-    from bopask.score.records import iter_records
+    from bopask.score.records import iter_records, write_jsonl
 
     for name, value, choices in (("--kind", cfg.kind, KINDS), ("--style", cfg.style, STYLES),
                                  ("--coords", cfg.coords, DIALECTS)):
         if value is not None and value not in choices:
             raise InputError(f"unknown {name} {value!r}; choose one of: {', '.join(choices)}")
-    cfg.out.parent.mkdir(parents=True, exist_ok=True)
-    n = 0
-    with open(cfg.out, "w", encoding="utf-8") as f:
-        for row in baseline_predictions(iter_records(cfg.qa), cfg.kind, cfg.seed, cfg.noise_px, cfg.flip,
-                                        cfg.style, cfg.coords):
-            f.write(_json.dumps(row) + "\n")
-            n += 1
+    n = write_jsonl(cfg.out, baseline_predictions(iter_records(cfg.qa), cfg.kind, cfg.seed, cfg.noise_px, cfg.flip,
+                                                  cfg.style, cfg.coords))
     return {"out": str(cfg.out), "predictions": n, "config": {k: str(v) for k, v in asdict(cfg).items()}}
 
 

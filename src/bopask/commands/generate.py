@@ -50,7 +50,7 @@ def generate(root: Path = typer.Argument(..., help="BOP dataset root (models/ an
              overwrite: bool = typer.Option(False, "--overwrite", help="drop stored units and start over"),
              json: bool = typer.Option(False, "--json", help="print the manifest as one JSON object")) -> None:
     """Write pose, grasp, trajectory, rearrangement, spatial and depth questions for a BOP dataset."""
-    from bopask.qa.config import GenerateConfig
+    from bopask.qa.config import COORDS, GenerateConfig
     from bopask.qa.generate import generate as run
     from bopask.score.formats import QA_TYPES
 
@@ -58,7 +58,7 @@ def generate(root: Path = typer.Argument(..., help="BOP dataset root (models/ an
         raise InputError(f"--engine must be local or ray, got {engine!r}")
     if workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
-    if coords not in ("pixel", "normalized"):
+    if coords not in COORDS:
         raise InputError(f"--coords must be pixel or normalized, got {coords!r}")
     wanted = tuple(t.strip() for t in types.split(",") if t.strip()) or QA_TYPES
     bad = [t for t in wanted if t not in QA_TYPES]

@@ -12,6 +12,8 @@ from bopask.app import app, emit_json
 
 @dataclass(frozen=True)
 class InfoConfig:
+    """What `bopask info` reads: a BOP dataset root."""
+
     root: Path
     json: bool = False
 

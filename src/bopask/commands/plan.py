@@ -10,19 +10,20 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
 import typer
 
 from bopask.app import app, emit_json
 from bopask.errors import InputError
 
-if TYPE_CHECKING:  # keep `bopask --help` fast: the planner pulls scipy and trimesh
+if TYPE_CHECKING:  # keep `bopask --help` fast: the planner pulls numpy, scipy and trimesh
     from bopask.plan.api import Backend
     from bopask.scene import Layout
 
 
 @dataclass(frozen=True)
 class PlanCommandConfig:
+    """What `bopask plan` plans: the objects to carry and to reach, in a capture or a BOP frame; clearance_m [m]."""
+
     target: Path  # capture folder or BOP root
     from_id: int | None = None  # capture: instance id; BOP: obj_id
     to_id: int | None = None
@@ -83,21 +84,21 @@ def _object_index(layout: Layout, obj_id: int | None, gt_idx: int | None, flag: 
 
 def plan_command(cfg: PlanCommandConfig) -> dict:
     """SPEC's plan result: T_world_from_cam, path_world, path_cam, path_2d (reference view), plus details."""
-    from bopask.plan.api import plan_path
+    import numpy as np
+
+    from bopask.io.capture import is_capture_folder
+    from bopask.plan.api import PlanConfig, plan_path
     from bopask.plan.project import project_path
 
     if not cfg.target.exists():
         raise InputError("does not exist", cfg.target)
-    is_capture = (cfg.target / "camera.json").is_file() and not (cfg.target / "models").is_dir()
-    layout = _capture_layout(cfg) if is_capture else _bop_layout(cfg)
+    layout = _capture_layout(cfg) if is_capture_folder(cfg.target) else _bop_layout(cfg)
     if len(layout.objects) < 2:
         raise InputError(f"needs at least two objects, found {len(layout.objects)}", cfg.target)
     i = _object_index(layout, cfg.from_id, cfg.from_gt, "from", cfg.target)
     j = _object_index(layout, cfg.to_id, cfg.to_gt, "to", cfg.target)
     if i == j:
         raise InputError("--from and --to name the same object", cfg.target)
-    from bopask.plan.api import PlanConfig
-
     path = plan_path(layout, i, j, PlanConfig(clearance_m=cfg.clearance_m, backend=cfg.backend), cfg.seed)
     view = layout.views[0]
     out: dict = {"T_world_from_cam": np.asarray(view.T_world_from_cam).tolist()}

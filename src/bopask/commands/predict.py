@@ -15,6 +15,8 @@ from bopask.errors import InputError
 
 @dataclass(frozen=True)
 class PredictConfig:
+    """What `bopask predict` asks: the dataset, the endpoint and model, and the client's limits (timeout_s, backoff_s [s])."""
+
     qa: Path
     endpoint: str
     model: str

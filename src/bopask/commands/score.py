@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json as _json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -15,6 +14,8 @@ from bopask.errors import InputError
 
 @dataclass(frozen=True)
 class ScoreConfig:
+    """What `bopask score` scores: a predictions file against dataset qa, in a coordinate dialect (None: as asked)."""
+
     predictions: Path
     qa: Path
     coords: str | None = None  # None: the dialect each question asks for
@@ -26,7 +27,7 @@ class ScoreConfig:
 def score(cfg: ScoreConfig) -> dict[str, Any]:
     """Score a predictions file against the records of dataset `cfg.qa`; writes `--per-sample` if asked."""
     from bopask.score.dialects import DIALECTS
-    from bopask.score.records import iter_records, read_predictions
+    from bopask.score.records import iter_records, read_predictions, write_jsonl
     from bopask.score.scorer import BY_KEYS, per_sample_rows, score_predictions, summarize
 
     if cfg.coords is not None and cfg.coords not in DIALECTS:
@@ -41,10 +42,7 @@ def score(cfg: ScoreConfig) -> dict[str, Any]:
     res["predictions"] = str(cfg.predictions)
     res["qa"] = str(cfg.qa)
     if cfg.per_sample is not None:
-        cfg.per_sample.parent.mkdir(parents=True, exist_ok=True)
-        with open(cfg.per_sample, "w", encoding="utf-8") as f:
-            for row in per_sample_rows(scored):
-                f.write(_json.dumps(row) + "\n")
+        write_jsonl(cfg.per_sample, per_sample_rows(scored))
         res["per_sample"] = str(cfg.per_sample)
     return res
 

@@ -4,16 +4,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
 import typer
 
 from bopask.app import app, emit_json
 from bopask.errors import InputError
 
+if TYPE_CHECKING:  # keep `bopask --help` fast: numpy is imported where it is used
+    import numpy as np
+
 
 @dataclass(frozen=True)
 class WorldConfig:
+    """What `bopask world` estimates: a capture's world frame, or a BOP scene's (one frame's) layouts."""
+
     path: Path  # a capture folder (holds camera.json), or a BOP dataset root when split and scene are given
     split: str | None = None
     scene: int | None = None
@@ -24,17 +29,19 @@ class WorldConfig:
 
 
 def _view_json(T_world_from_cam: np.ndarray) -> dict:
-    """SPEC's world keys of one view, derived from its pose: the table normal is world z in the camera."""
+    """SPEC's world keys of one view, derived from its pose (4, 4) [m]: the table normal is world z in the
+    camera."""
+    import numpy as np
+
     T = np.asarray(T_world_from_cam)
     return {"T_world_from_cam": T.tolist(), "table_normal_cam": T[2, :3].tolist(), "camera_height_m": float(T[2, 3])}
 
 
 def world(cfg: WorldConfig) -> dict:
     """World frame of a capture (SPEC keys), or of every static layout of a BOP scene."""
-    # A BOP root has a camera.json too, but also models/.
-    is_capture = (cfg.path / "camera.json").is_file() and not (cfg.path / "models").is_dir()
-    if cfg.split is None and cfg.scene is None and is_capture:
-        from bopask.io.capture import load_capture
+    from bopask.io.capture import is_capture_folder, load_capture
+
+    if cfg.split is None and cfg.scene is None and is_capture_folder(cfg.path):
         from bopask.world.capture import capture_world
 
         return capture_world(load_capture(cfg.path), cfg.seed).to_json()
@@ -83,6 +90,8 @@ def world_cmd(path: Path = typer.Argument(..., help="capture folder, or BOP data
         emit_json(res)
         return
     if "layouts" not in res:
+        import numpy as np
+
         typer.echo(f"camera height {res['camera_height_m']:.3f} m, table normal (camera) "
                    f"{np.round(res['table_normal_cam'], 3).tolist()}, {res['inliers']} inliers, "
                    f"residual {res['residual_m'] * 1e3:.1f} mm")

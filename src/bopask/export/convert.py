@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from bopask.errors import InputError
+from bopask.io.images import read_json
 from bopask.qa.grammar import restyle
 from bopask.score.formats import QA_TYPES, format_answer
+from bopask.score.records import iter_jsonl
 
 
 def read_dataset(out: Path) -> tuple[dict, list[dict]]:
@@ -17,17 +18,12 @@ def read_dataset(out: Path) -> tuple[dict, list[dict]]:
     mpath = out / "manifest.json"
     if not mpath.is_file():
         raise InputError("no manifest.json: not a folder written by `bopask generate`", mpath)
-    manifest = json.loads(mpath.read_text(encoding="utf-8"))
+    manifest = read_json(mpath)
     recs: list[dict] = []
     for t in QA_TYPES:
         p = out / "qa" / f"{t}.jsonl"
         if p.is_file():
-            for n, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1):
-                if line.strip():
-                    try:
-                        recs.append(json.loads(line))
-                    except json.JSONDecodeError as e:
-                        raise InputError(f"line {n}: not JSON ({e.msg})", p) from None
+            recs += [rec for _, rec in iter_jsonl(p)]
     return manifest, recs
 
 

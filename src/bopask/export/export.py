@@ -19,6 +19,8 @@ FORMATS = ("llava", "sharegpt", "hf")
 
 @dataclass(frozen=True)
 class ExportConfig:
+    """What `bopask export` writes: the trainer format, coordinate dialect, answer style and scene split."""
+
     out: Path  # the folder `generate` wrote
     format: Format = "llava"
     coords: str | None = None  # a dialect of bopask.score.dialects; None: as generated

@@ -22,6 +22,7 @@ def sharegpt_rows(recs: list[dict]) -> list[dict]:
 
 
 def write_json(path: Path, rows: list[dict]) -> None:
+    """Write rows as one indented UTF-8 JSON array (the LLaVA / ShareGPT files), creating the folder."""
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(rows, ensure_ascii=False, indent=1) + "\n", encoding="utf-8")
 

@@ -15,10 +15,11 @@ from pathlib import Path
 import numpy as np
 
 from bopask.errors import InputError
-from bopask.geometry import invert_T, is_rotation, make_T
+from bopask.geometry import invert_T, is_rotation, make_T, project
 from bopask.io.images import (
     RGB_EXTS,
     image_size,
+    int_key,
     parse_K,
     positive_number,
     read_depth_png,
@@ -40,10 +41,14 @@ MIN_OBJECT_Z_M = 0.01
 MAX_DEPTH_GT_RATIO = 4.0
 
 
+def with_sensor(name: str, sensor: str | None) -> str:
+    """BOP's multi-sensor naming: `name_sensor` (`rgb_cam1`, `scene_gt_cam1`, `test_cam1`), or `name` alone."""
+    return f"{name}_{sensor}" if sensor else name
+
+
 def frame_key(dataset: str, split: str, sensor: str | None, scene_id: int, im_id: int) -> str:
     """`dataset/split/scene/im` (Frame.key) without reading the frame."""
-    split = f"{split}_{sensor}" if sensor else split
-    return f"{dataset}/{split}/{scene_id:06d}/{im_id:06d}"
+    return f"{dataset}/{with_sensor(split, sensor)}/{scene_id:06d}/{im_id:06d}"
 
 
 @dataclass(frozen=True)
@@ -102,6 +107,7 @@ class Frame:
 
     @property
     def has_depth(self) -> bool:
+        """Whether the frame has a depth PNG."""
         return self.depth_path is not None
 
     def rgb(self) -> np.ndarray:
@@ -140,7 +146,7 @@ class Frame:
         if not self.instances:
             return
         t = np.array([i.T_cam_from_model[:3, 3] for i in self.instances])
-        uv = np.floor((t @ self.camera.K.T)[:, :2] / t[:, 2:3]).astype(int)
+        uv = np.floor(project(t, self.camera.K)).astype(int)  # centres are in front: scene_gt checks z > 0
         ok = (uv[:, 0] >= 0) & (uv[:, 0] < self.camera.width) & (uv[:, 1] >= 0) & (uv[:, 1] < self.camera.height)
         at = depth_m[uv[ok, 1], uv[ok, 0]]
         at = at[at > 0] if np.any(at > 0) else depth_m[depth_m > 0]
@@ -150,13 +156,14 @@ class Frame:
                              "depth_scale or units disagree", self.depth_path)
 
     def _mask_dir(self, visible: bool) -> Path:
-        name = "mask_visib" if visible else "mask"
-        return self.scene_dir / (f"{name}_{self.sensor}" if self.sensor else name)
+        return self.scene_dir / with_sensor("mask_visib" if visible else "mask", self.sensor)
 
     def mask_path(self, gt_idx: int, visible: bool = True) -> Path:
+        """Where BOP keeps instance gt_idx's mask (mask_visib/ when visible, else mask/), present or not."""
         return self._mask_dir(visible) / f"{self.im_id:06d}_{gt_idx:06d}.png"
 
     def has_masks(self, visible: bool = True) -> bool:
+        """Whether every GT instance of the frame has its mask file (False for a frame without instances)."""
         return bool(self.instances) and all(self.mask_path(i.gt_idx, visible).is_file() for i in self.instances)
 
     def mask(self, gt_idx: int, visible: bool = True) -> np.ndarray | None:
@@ -198,10 +205,10 @@ class Scene:
         self.sensor = sensor
 
     def _json_path(self, stem: str) -> Path:
-        return self.dir / (f"{stem}_{self.sensor}.json" if self.sensor else f"{stem}.json")
+        return self.dir / f"{with_sensor(stem, self.sensor)}.json"
 
     def _img_dir(self, stem: str) -> Path:
-        return self.dir / (f"{stem}_{self.sensor}" if self.sensor else stem)
+        return self.dir / with_sensor(stem, self.sensor)
 
     @cached_property
     def _camera_raw(self) -> dict:
@@ -211,46 +218,35 @@ class Scene:
             raise InputError("must map image ids to camera entries", p)
         return d
 
-    @cached_property
-    def _gt_raw(self) -> dict:
-        p = self._json_path("scene_gt")
+    def _optional_json(self, stem: str, what: str) -> dict:
+        """The scene's `stem` JSON file as a dict ({} when absent); InputError saying it must map image ids
+        to `what` when it is not an object."""
+        p = self._json_path(stem)
         if not p.is_file():
             return {}
         d = read_json(p)
         if not isinstance(d, dict):
-            raise InputError("must map image ids to lists of poses", p)
+            raise InputError(f"must map image ids to {what}", p)
         return d
 
     @cached_property
+    def _gt_raw(self) -> dict:
+        return self._optional_json("scene_gt", "lists of poses")
+
+    @cached_property
     def _gt_info_raw(self) -> dict:
-        p = self._json_path("scene_gt_info")
-        if not p.is_file():
-            return {}
-        d = read_json(p)
-        if not isinstance(d, dict):
-            raise InputError("must map image ids to lists of entries", p)
-        return d
+        return self._optional_json("scene_gt_info", "lists of entries")
 
     @cached_property
     def im_ids(self) -> list[int]:
         """Image ids of the scene, sorted."""
-        out = []
-        for k in self._camera_raw:
-            try:
-                out.append(int(k))
-            except ValueError:
-                raise InputError(f"image id {k!r} is not an integer", self._json_path("scene_camera")) from None
-        return sorted(out)
+        return sorted(int_key(k, "image id", self._json_path("scene_camera")) for k in self._camera_raw)
 
     def load(self) -> None:
         """Parse the scene's JSON files now; InputError naming a missing, corrupt or frameless one."""
         if not self.im_ids:
             raise InputError("holds no frame", self._json_path("scene_camera"))
         _ = self._gt_raw, self._gt_info_raw
-
-    @property
-    def has_gt(self) -> bool:
-        return bool(self._gt_raw)
 
     def _find_image(self, stem: str, im_id: int) -> Path | None:
         d = self._img_dir(stem)
@@ -314,6 +310,7 @@ class Scene:
                      depth if depth.is_file() else None)
 
     def frames(self) -> list[Frame]:
+        """Every frame of the scene, in image-id order."""
         return [self.frame(i) for i in self.im_ids]
 
 
@@ -337,6 +334,7 @@ class BopDataset:
 
     @property
     def has_models(self) -> bool:
+        """Whether models/ (or models_eval/) holds a models_info.json."""
         return any((self.root / s / "models_info.json").is_file() for s in ("models", "models_eval"))
 
     def splits(self) -> list[str]:
@@ -360,15 +358,19 @@ class BopDataset:
         return sorted(found, key=lambda x: "" if x is None else x) or [None]
 
     def scene_dirs(self, split: str) -> list[Path]:
+        """The split's scene folders (six-digit names), sorted; InputError naming the splits when absent."""
         d = self.root / split
         if not d.is_dir():
             raise InputError(f"no split {split!r} (have {self.splits()})", d)
         return sorted(p for p in d.iterdir() if p.is_dir() and _SCENE_RE.match(p.name))
 
     def scene_ids(self, split: str) -> list[int]:
+        """The split's scene ids, sorted."""
         return [int(p.name) for p in self.scene_dirs(split)]
 
     def scene(self, split: str, scene_id: int, sensor: str | None = None) -> Scene:
+        """Scene `scene_id` of `split` (cached); sensor None picks the classic files, or the first sensor
+        when the scene has only suffixed ones. InputError naming the valid scenes when it does not exist."""
         key = (split, scene_id, sensor)
         if key not in self._scenes:
             d = self.root / split / f"{scene_id:06d}"

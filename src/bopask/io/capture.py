@@ -34,14 +34,17 @@ class Capture:
 
     @property
     def width(self) -> int:
+        """Image width [px]."""
         return int(self.rgb.shape[1])
 
     @property
     def height(self) -> int:
+        """Image height [px]."""
         return int(self.rgb.shape[0])
 
     @property
     def instance_ids(self) -> list[int]:
+        """The non-zero ids of the instance mask, sorted ([] without a mask)."""
         if self.instance_mask is None:
             return []
         return [int(i) for i in np.unique(self.instance_mask) if i != 0]
@@ -49,6 +52,11 @@ class Capture:
 
 def _first(folder: Path, names: tuple[str, ...]) -> Path | None:
     return next((folder / n for n in names if (folder / n).is_file()), None)
+
+
+def is_capture_folder(path: Path) -> bool:
+    """Whether `path` is a capture folder: it holds camera.json but no models/ (a BOP root may hold both)."""
+    return (path / "camera.json").is_file() and not (path / "models").is_dir()
 
 
 def load_capture(folder: str | Path) -> Capture:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +40,14 @@ def positive_number(raw: object, key: str, path: Path) -> float:
     return v
 
 
+def int_key(key: str, what: str, path: Path | str) -> int:
+    """A JSON object key such as "12" as an int; InputError "<what> '<key>' is not an integer" naming `path`."""
+    try:
+        return int(key)
+    except ValueError:
+        raise InputError(f"{what} {key!r} is not an integer", path) from None
+
+
 def parse_K(raw: object, path: Path, what: str = "") -> np.ndarray:
     """Intrinsics (3, 3) [px] from BOP's row-major cam_K; InputError naming `path` (and `what`, e.g. the
     frame) when it is not 9 finite numbers with positive focal lengths and an invertible matrix."""
@@ -51,15 +61,22 @@ def parse_K(raw: object, path: Path, what: str = "") -> np.ndarray:
     return K
 
 
-def _open(path: Path) -> Image.Image:
+@contextmanager
+def _image_errors(path: Path) -> Iterator[None]:
+    """Turn a missing, unidentifiable or truncated image file into InputError naming it."""
     try:
-        im = Image.open(path)
-        im.load()
-        return im
+        yield
     except FileNotFoundError:
         raise InputError("file not found", path) from None
     except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as e:
         raise InputError(f"unreadable image ({e.__class__.__name__})", path) from None
+
+
+def _open(path: Path) -> Image.Image:
+    with _image_errors(path):
+        im = Image.open(path)
+        im.load()
+        return im
 
 
 def verify_image(path: Path, size: tuple[int, int] | None = None) -> None:
@@ -67,18 +84,13 @@ def verify_image(path: Path, size: tuple[int, int] | None = None) -> None:
 
     PNGs are checked chunk by chunk (CRCs to the end), far cheaper than decoding; other formats decode.
     """
-    try:
-        with Image.open(path) as im:
-            if size is not None and im.size != tuple(size):
-                raise InputError(f"image is {im.size[0]}x{im.size[1]}, expected {size[0]}x{size[1]}", path)
-            if im.format == "PNG":
-                im.verify()
-            else:
-                im.load()
-    except FileNotFoundError:
-        raise InputError("file not found", path) from None
-    except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as e:
-        raise InputError(f"unreadable image ({e.__class__.__name__})", path) from None
+    with _image_errors(path), Image.open(path) as im:
+        if size is not None and im.size != tuple(size):
+            raise InputError(f"image is {im.size[0]}x{im.size[1]}, expected {size[0]}x{size[1]}", path)
+        if im.format == "PNG":
+            im.verify()
+        else:
+            im.load()
 
 
 def read_rgb(path: Path) -> np.ndarray:
@@ -91,13 +103,8 @@ def read_rgb(path: Path) -> np.ndarray:
 
 def image_size(path: Path) -> tuple[int, int]:
     """(W, H) of an image file without decoding its pixels."""
-    try:
-        with Image.open(path) as im:
-            return im.size
-    except FileNotFoundError:
-        raise InputError("file not found", path) from None
-    except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as e:
-        raise InputError(f"unreadable image ({e.__class__.__name__})", path) from None
+    with _image_errors(path), Image.open(path) as im:
+        return im.size
 
 
 def read_depth_png(path: Path, depth_scale: float) -> np.ndarray:

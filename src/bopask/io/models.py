@@ -10,7 +10,7 @@ import numpy as np
 import trimesh
 
 from bopask.errors import InputError
-from bopask.io.images import read_json
+from bopask.io.images import int_key, read_json
 
 
 @dataclass(frozen=True)
@@ -26,6 +26,7 @@ class ModelInfo:
 
     @staticmethod
     def from_json(obj_id: int, d: dict, path: Path) -> ModelInfo:
+        """One models_info.json entry (mm) in metres; InputError naming `path` when a key is missing or bad."""
         try:
             mn = np.array([d["min_x"], d["min_y"], d["min_z"]], float) * 1e-3
             sz = np.array([d["size_x"], d["size_y"], d["size_z"]], float) * 1e-3
@@ -127,18 +128,17 @@ class ModelSet:
             raise InputError("models_info.json must map object ids to entries", info_path)
         self.info: dict[int, ModelInfo] = {}
         for k, v in raw.items():
-            try:
-                oid = int(k)
-            except ValueError:
-                raise InputError(f"object id {k!r} is not an integer", info_path) from None
+            oid = int_key(k, "object id", info_path)
             self.info[oid] = ModelInfo.from_json(oid, v, info_path)
         self._models: dict[int, ObjectModel] = {}
 
     @property
     def obj_ids(self) -> list[int]:
+        """Object ids of models_info.json, sorted."""
         return sorted(self.info)
 
     def path(self, obj_id: int) -> Path:
+        """The mesh file `obj_{obj_id:06d}.ply` (present or not)."""
         return self.dir / f"obj_{obj_id:06d}.ply"
 
     def __contains__(self, obj_id: int) -> bool:

@@ -90,13 +90,18 @@ def _voxel_groups(points: np.ndarray, voxel_m: float) -> tuple[np.ndarray, int]:
     return inv, int(inv.max()) + 1 if len(inv) else 0
 
 
+def _voxel_sums(values: np.ndarray, inv: np.ndarray, n: int) -> np.ndarray:
+    """Per-voxel sums (n, 3) of values (N, 3) grouped by voxel index inv (N,)."""
+    return np.stack([np.bincount(inv, values[:, i], n) for i in range(3)], 1)
+
+
 def voxel_down(points: np.ndarray, voxel_m: float = VOXEL_M) -> np.ndarray:
     """Centroids (M, 3) of the points (N, 3) in each occupied voxel of edge voxel_m [m], in sorted voxel order."""
     if len(points) == 0:
         return points.reshape(0, 3)
     inv, n = _voxel_groups(points, voxel_m)
     cnt = np.bincount(inv, minlength=n).astype(float)
-    return np.stack([np.bincount(inv, points[:, i], n) for i in range(3)], 1) / cnt[:, None]
+    return _voxel_sums(points, inv, n) / cnt[:, None]
 
 
 def voxel_down_normals(points: np.ndarray, normals: np.ndarray, voxel_m: float = VOXEL_M
@@ -106,8 +111,8 @@ def voxel_down_normals(points: np.ndarray, normals: np.ndarray, voxel_m: float =
         return points.reshape(0, 3), normals.reshape(0, 3)
     inv, n = _voxel_groups(points, voxel_m)
     cnt = np.bincount(inv, minlength=n).astype(float)
-    p = np.stack([np.bincount(inv, points[:, i], n) for i in range(3)], 1) / cnt[:, None]
-    nm = np.stack([np.bincount(inv, normals[:, i], n) for i in range(3)], 1)
+    p = _voxel_sums(points, inv, n) / cnt[:, None]
+    nm = _voxel_sums(normals, inv, n)
     nm /= np.maximum(np.linalg.norm(nm, axis=1, keepdims=True), 1e-12)
     return p, nm
 

@@ -12,9 +12,10 @@ from typing import Protocol
 import numpy as np
 
 from bopask.errors import InputError
+from bopask.geometry import transform_points
 from bopask.io.bop import Frame
 from bopask.io.models import ModelSet
-from bopask.render import posed_vertices, render_instance, visible_mask
+from bopask.render import render_instance, visible_mask
 
 # SmartShopper keeps Mask R-CNN detections at a confidence of at least 0.5.
 MIN_SCORE = 0.5
@@ -32,7 +33,7 @@ def rendered_depths(frame: Frame, models: ModelSet) -> np.ndarray:
     for k, inst in enumerate(frame.instances):
         if has_model(models, inst.obj_id):
             m = models.get(inst.obj_id)
-            out[k] = render_instance(posed_vertices(m.vertices_m, inst.T_cam_from_model), m.faces,
+            out[k] = render_instance(transform_points(inst.T_cam_from_model, m.vertices_m), m.faces,
                                      frame.camera.K, W, H).depth_m
     return out
 

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import binary_dilation, gaussian_filter, maximum_filter, minimum_filter
 
+from bopask.geometry import centred_K
+
 
 @dataclass(frozen=True)
 class DepthSensor:
@@ -33,8 +35,7 @@ class DepthSensor:
 
     def K(self) -> np.ndarray:
         """Intrinsics (3, 3): square pixels, principal point at the image centre."""
-        f = 0.5 * self.width / np.tan(np.radians(self.hfov_deg) / 2)
-        return np.array([[f, 0.0, self.width / 2.0], [0.0, f, self.height / 2.0], [0.0, 0.0, 1.0]])
+        return centred_K(0.5 * self.width / np.tan(np.radians(self.hfov_deg) / 2), self.width, self.height)
 
 
 D435_VGA = DepthSensor("d435-640x480", 640, 480, 69.0)

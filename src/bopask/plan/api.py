@@ -25,6 +25,8 @@ Backend = Literal["rrt", "ompl-rrt", "ompl-rrtconnect"]
 
 @dataclass(frozen=True)
 class PlanConfig:
+    """The planner's parameters (lengths in metres, times in seconds)."""
+
     clearance_m: float = 0.02  # [m] kept from every object, the cloud and the table
     goal_bias: float = 0.1  # share of samples that are the goal
     bounds_margin_m: float = 0.2  # [m] sampling volume beyond the hull of the object centres (and above the tops)

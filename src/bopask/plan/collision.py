@@ -47,6 +47,8 @@ def sample_segments(a: np.ndarray, b: np.ndarray, step_m: float) -> tuple[np.nda
 
 @dataclass(frozen=True)
 class CollisionWorld:
+    """Obstacles of a layout in the world frame: grown object boxes, the table plane and the inflated cloud."""
+
     boxes_lo: np.ndarray  # (B, 3) [m] object boxes grown by the clearance
     boxes_hi: np.ndarray  # (B, 3) [m]
     box_owner: np.ndarray  # (B,) index of each box's object in layout.objects

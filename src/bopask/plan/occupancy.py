@@ -19,6 +19,9 @@ _UNKNOWN, _FREE, _BLOCKED = 0, 1, 2
 
 @dataclass(frozen=True)
 class OccupancyGrid:
+    """A voxel grid over a cloud, each voxel decided on its first query: blocked when its centre lies within
+    `reach_m` of a cloud point (the cloud inflated by radius_m [m], conservatively)."""
+
     origin: np.ndarray  # (3,) [m] min corner of voxel (0, 0, 0)
     voxel_m: float
     state: np.ndarray  # (nx, ny, nz) int8: 0 not yet decided, 1 free, 2 blocked (filled on first query)

@@ -66,11 +66,6 @@ class Workspace:
         hi = np.array([*(hull.max(0) + margin_m), z_top + up])
         return Workspace(hull, margin_m, lo, hi, z_top)
 
-    def contains(self, points: np.ndarray) -> np.ndarray:
-        """(N,) bool: points (N, 3) inside the sampling volume."""
-        in_z = (points[:, 2] >= self.lo[2]) & (points[:, 2] <= self.hi[2])
-        return in_z & (distance_to_polygon(points[:, :2], self.hull_xy) <= self.margin_m + 1e-12)
-
     def sample(self, rng: np.random.Generator, n: int, above_frac: float) -> np.ndarray:
         """n points (n, 3) [m]: xy uniform in the buffered hull; z uniform above the objects with
         probability `above_frac`, else uniform over the whole height."""

@@ -21,6 +21,8 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class AskConfig:
+    """What `ask` reads (a capture folder), where it writes (None: nowhere) and the question options."""
+
     capture: Path
     out: Path | None = None  # write OUT/qa/*.jsonl, the image and a manifest; None: only return records
     qa: GenerateConfig = GenerateConfig(dataset_name="capture")

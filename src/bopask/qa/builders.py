@@ -52,6 +52,8 @@ def _in_random_order(f: ViewFacts, rng: np.random.Generator) -> list[int]:
 
 def pose_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cache: LayoutCache,
                notes: list[str]) -> list[Item]:
+    """Pose items: each askable object's 8 box corners, corners_2d (8, 2) [px] and corners_cam (8, 3) [m],
+    when all lie inside the image."""
     out = []
     for k in np.flatnonzero(f.askable):
         c_cam = f.corners_cam(int(k), cfg.pose_canonical_symmetry)
@@ -66,6 +68,8 @@ def pose_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cach
 
 def grasp_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cache: LayoutCache,
                 notes: list[str]) -> list[Item]:
+    """Grasp items: per object the first of its top grasps whose 5 keypoints points_2d [px] are in the image,
+    with T_cam_from_grasp (4, 4) [m] and the opening width_m [m]."""
     out: list[Item] = []
     T_cam_from_world = f.view.T_cam_from_world
     for k in _in_random_order(f, rng):
@@ -89,6 +93,8 @@ def grasp_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cac
 
 def trajectory_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cache: LayoutCache,
                      notes: list[str]) -> list[Item]:
+    """Trajectory items: collision-free paths between pairs of objects, path_world (N, 3) [m] and
+    path_2d (N, 2) [px], when the whole path projects into the image."""
     ks = np.flatnonzero(f.askable)
     pairs = [(int(a), int(b)) for a in ks for b in ks if a != b and f.ident[a] != f.ident[b]]
     out: list[Item] = []
@@ -111,6 +117,8 @@ def trajectory_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator
 
 def rearrangement_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cache: LayoutCache,
                         notes: list[str]) -> list[Item]:
+    """Rearrangement items: objects every grasp of which is blocked, with each blocker's visible mask (COCO
+    RLE) and a point_2d [px] inside it."""
     out: list[Item] = []
     for k in _in_random_order(f, rng):
         if len(out) >= cfg.max_rearrangement:
@@ -191,6 +199,7 @@ def _pair_items(qtype: str, matrices: dict[str, np.ndarray], axes: list[tuple[st
 
 def spatial_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cache: LayoutCache,
                   notes: list[str]) -> list[Item]:
+    """Spatial yes/no items (left/right, in front/behind, above/below), balanced as `_pair_items` says."""
     M = spatial_matrix(f.lo_world, f.hi_world, f.view.T_world_from_cam, f.view.K, cfg.relations)
     return _pair_items("spatial", M, [("left_of", "right_of"), ("in_front_of", "behind"), ("above", "below")],
                        f, cfg.max_spatial, rng)
@@ -198,6 +207,7 @@ def spatial_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, c
 
 def depth_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cache: LayoutCache,
                 notes: list[str]) -> list[Item]:
+    """Depth yes/no items (farther/closer from the camera), balanced as `_pair_items` says."""
     M = depth_matrix((f.lo_world + f.hi_world) / 2, f.view.T_world_from_cam, cfg.relations)
     return _pair_items("depth", M, [("farther", "closer")], f, cfg.max_depth, rng)
 

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Literal, get_args
 
 from bopask.relations.spatial import RelationConfig
 from bopask.score.formats import QA_TYPES
 
 Coords = Literal["pixel", "normalized"]
+COORDS: tuple[str, ...] = get_args(Coords)
 
 
 @dataclass(frozen=True)
@@ -50,10 +51,8 @@ class GenerateConfig:
     overwrite: bool = False  # drop stored units and start over
     skip_bad_scenes: bool = True  # a scene whose files are malformed is skipped and reported, not fatal
 
-    def max_of(self, qtype: str) -> int:
-        return int(getattr(self, f"max_{qtype}"))
-
     def layout_config(self):  # -> bopask.world.layouts.LayoutConfig (imported late: it pulls open3d)
+        """How `generate` groups frames into layouts and gives them their world frame."""
         from bopask.world.layouts import LayoutConfig
 
         return LayoutConfig(tol_m=self.layout_tol_m, use_given_world=self.use_given_world, seed=self.seed)

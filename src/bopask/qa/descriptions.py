@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from bopask.errors import InputError
-from bopask.io.images import read_json
+from bopask.io.images import int_key, read_json
 
 BUILTIN_TABLES = ("hope", "ycbv", "lm", "tless", "handal")
 _DEFAULT_GENERIC = ("object {obj_id}", "object number {obj_id}")
@@ -100,10 +100,7 @@ def _parse_objects(raw: object, path: Path | str) -> dict[int, tuple[str, ...]]:
         raise InputError('must map object ids to descriptions: {"1": ["short name", "longer phrase"]}', path)
     out = {}
     for k, v in raw.items():
-        try:
-            oid = int(k)
-        except ValueError:
-            raise InputError(f"object id {k!r} is not an integer", path) from None
+        oid = int_key(k, "object id", path)
         texts = [v] if isinstance(v, str) else v
         if not isinstance(texts, list) or not texts or not all(isinstance(t, str) and t.strip() for t in texts):
             raise InputError(f"object {k}: descriptions must be a non-empty string or list of strings", path)

@@ -43,6 +43,7 @@ class ViewFacts:
 
     @property
     def size(self) -> tuple[int, int]:
+        """(W, H) [px] of the view's image."""
         return (int(self.view.width), int(self.view.height))
 
     def k_of(self, obj_index: int) -> int | None:

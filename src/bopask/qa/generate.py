@@ -24,7 +24,7 @@ from pathlib import Path
 
 from bopask import __version__
 from bopask.errors import FrameSkipped, InputError
-from bopask.io.bop import BopDataset
+from bopask.io.bop import BopDataset, with_sensor
 from bopask.qa.config import GenerateConfig
 from bopask.qa.records import dataset_name, image_relpath, layout_records
 from bopask.scale.engine import EngineConfig, map_units
@@ -36,6 +36,7 @@ _NEUTRAL = ("out", "progress", "link_images", "llm_cache", "engine", "workers", 
 
 
 def config_hash(cfg: GenerateConfig) -> str:
+    """16 hex digits of the options that change what is written: stored units are reused only under it."""
     d = {k: v for k, v in cfg.to_json().items() if k not in _NEUTRAL}
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode("utf-8")).hexdigest()[:16]
 
@@ -128,7 +129,7 @@ def scene_sensors(ds: BopDataset, split: str, scene_id: int, sensors: list[str |
     """Those of `sensors` whose camera file the scene holds; [None] when it holds none of any sensor (so
     reading it names the missing scene_camera.json) and no other sensor's either."""
     d = ds.root / split / f"{scene_id:06d}"
-    found = [s for s in sensors if (d / (f"scene_camera_{s}.json" if s else "scene_camera.json")).is_file()]
+    found = [s for s in sensors if (d / f"{with_sensor('scene_camera', s)}.json").is_file()]
     if found or any(d.glob("scene_camera*.json")):
         return found
     return [None]
@@ -182,7 +183,8 @@ def assemble(out: Path, results: list[dict], link_images: bool) -> dict:
     recs, notes, layouts, images, skipped = [], [], [], {}, []
     for res in results:
         side = res["side"]
-        recs += [json.loads(line) for line in res["records"].splitlines() if line]
+        # split("\n"), not splitlines(): records keep non-ASCII text, and U+2028 inside a string is no line end
+        recs += [json.loads(line) for line in res["records"].split("\n") if line]
         notes += side["notes"]
         images |= side["images"]
         layouts += side["layouts"]

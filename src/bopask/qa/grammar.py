@@ -13,6 +13,7 @@ import re
 import numpy as np
 
 from bopask.score.dialects import base_of, bounds_phrase
+from bopask.score.formats import YES_NO_TYPES
 
 # Synonym slots: `[name]` in a template is replaced by one of these.
 SYNONYMS: dict[str, tuple[str, ...]] = {
@@ -219,7 +220,7 @@ def _xy(dialect: str) -> tuple[str, str]:
 def format_clause(qtype: str, style: str, dialect: str) -> str:
     """The fixed instruction on the answer's format (Table 1 of BOP-Ask for the paper style)."""
     a, b = _xy(dialect)
-    if qtype in ("spatial", "depth"):
+    if qtype in YES_NO_TYPES:
         return "Your response should be a single word: yes or no."
     if style == "paper":
         xml = f"<points {a} {b}>"
@@ -249,10 +250,11 @@ def format_clause(qtype: str, style: str, dialect: str) -> str:
 def suffix(qtype: str, image_size: tuple[int, int], style: str, dialect: str) -> str:
     """Everything after the body: format clause, and the bounds clause for point types."""
     s = " " + format_clause(qtype, style, dialect)
-    return s if qtype in ("spatial", "depth") else s + " " + bounds_phrase(image_size, dialect)
+    return s if qtype in YES_NO_TYPES else s + " " + bounds_phrase(image_size, dialect)
 
 
 def compose(body: str, qtype: str, image_size: tuple[int, int], style: str, dialect: str) -> str:
+    """The whole question: body, then the format clause and (point types) the bounds of image_size (W, H) [px]."""
     return body + suffix(qtype, image_size, style, dialect)
 
 

@@ -13,7 +13,7 @@ import re
 
 import numpy as np
 
-from bopask.io.bop import BopDataset
+from bopask.io.bop import BopDataset, with_sensor
 from bopask.qa.builders import BUILDERS, Item
 from bopask.qa.cache import LayoutCache
 from bopask.qa.config import GenerateConfig
@@ -29,10 +29,12 @@ _QUALIFIED = ("the {q} {d}", "the {q} instance of the {d}")
 
 
 def dataset_name(ds: BopDataset | None, cfg: GenerateConfig) -> str:
+    """The dataset name of record ids: the configured one, else the root folder's name (or "capture")."""
     return cfg.dataset_name or (ds.name if ds is not None else "capture")
 
 
 def descriptions_for(ds: BopDataset | None, cfg: GenerateConfig) -> DescriptionTable:
+    """The object descriptions of the dataset (built-in table, its models/objects.json, cfg.descriptions)."""
     models_dir = None
     if ds is not None:
         models_dir = next((ds.root / s for s in ("models", "models_eval") if (ds.root / s).is_dir()), None)
@@ -52,8 +54,7 @@ def _name(f: ViewFacts, k: int, table: DescriptionTable, rng: np.random.Generato
 
 def split_part(view: View, split: str) -> str:
     """The split as ids and image paths name it: `split`, or `split_sensor` for a multi-sensor frame."""
-    sensor = view.frame.sensor if view.frame is not None else None
-    return f"{split}_{sensor}" if sensor else split
+    return with_sensor(split, view.frame.sensor if view.frame is not None else None)
 
 
 def image_relpath(view: View, dataset: str, split: str, scene_id: int) -> str:

@@ -15,4 +15,5 @@ def derive_seed(seed: int, *keys: object) -> int:
 
 
 def rng_for(seed: int, *keys: object) -> np.random.Generator:
+    """A generator seeded with `derive_seed(seed, *keys)`."""
     return np.random.default_rng(derive_seed(seed, *keys))

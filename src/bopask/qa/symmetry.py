@@ -12,12 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from bopask.geometry import box_corners, make_T, transform_points
+from bopask.geometry import box_corners, make_T, skew, transform_points
 from bopask.io.models import ModelInfo
-
-
-def _skew(a: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
 def _best_turn(A: np.ndarray, axis: np.ndarray) -> np.ndarray:
@@ -26,8 +22,8 @@ def _best_turn(A: np.ndarray, axis: np.ndarray) -> np.ndarray:
     trace(A R_θ) = cos θ (tr A − aᵀAa) + sin θ tr(A [a]×) + aᵀAa, largest at θ = atan2(·, ·).
     """
     a = axis / np.linalg.norm(axis)
-    th = np.arctan2(np.trace(A @ _skew(a)), np.trace(A) - a @ A @ a)
-    return np.cos(th) * np.eye(3) + np.sin(th) * _skew(a) + (1 - np.cos(th)) * np.outer(a, a)
+    th = np.arctan2(np.trace(A @ skew(a)), np.trace(A) - a @ A @ a)
+    return np.cos(th) * np.eye(3) + np.sin(th) * skew(a) + (1 - np.cos(th)) * np.outer(a, a)
 
 
 def symmetry_candidates(info: ModelInfo, R_cam_from_model: np.ndarray) -> list[np.ndarray]:

@@ -6,8 +6,6 @@ import numpy as np
 
 from bopask.relations.spatial import RelationConfig, tristate
 
-DEPTH_RELATIONS = ("farther", "closer")
-
 
 def camera_distances(centers_world: np.ndarray, T_world_from_cam: np.ndarray) -> np.ndarray:
     """Euclidean distances (N,) [m] from the camera centre to points centers_world (N, 3) [m]."""

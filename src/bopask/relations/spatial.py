@@ -12,10 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-SPATIAL_RELATIONS = ("left_of", "right_of", "in_front_of", "behind", "above", "below")
-# The relation whose truth is the swap of each relation's arguments.
-CONVERSE = {"left_of": "right_of", "right_of": "left_of", "in_front_of": "behind", "behind": "in_front_of",
-            "above": "below", "below": "above", "farther": "closer", "closer": "farther"}
+from bopask.geometry import transform_points
 
 
 @dataclass(frozen=True)
@@ -64,7 +61,7 @@ def spatial_matrix(lo_world: np.ndarray, hi_world: np.ndarray, T_world_from_cam:
     s = c @ right
     f = c @ fwd
     T_cam_from_world = np.linalg.inv(T_world_from_cam)
-    c_cam = c @ T_cam_from_world[:3, :3].T + T_cam_from_world[:3, 3]
+    c_cam = transform_points(T_cam_from_world, c)
     u = K[0, 0] * c_cam[:, 0] / c_cam[:, 2] + K[0, 2]
     ds = s[None, :] - s[:, None]  # [i, j] = s_j − s_i: positive when i is left of j
     du = u[None, :] - u[:, None]

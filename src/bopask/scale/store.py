@@ -36,6 +36,7 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
 
 
 def atomic_write_text(path: Path, text: str) -> None:
+    """Write `text` (UTF-8) to `path` atomically, as `atomic_write_bytes`."""
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
@@ -62,22 +63,28 @@ class UnitStore:
         self.dir = Path(out) / UNITS_DIR
 
     def path(self, unit_id: str) -> Path:
+        """The file of a unit's result (present or not)."""
         return self.dir / unit_filename(unit_id)
 
     def is_done(self, unit_id: str) -> bool:
+        """Whether the unit's result is stored (whole: it arrived by a rename)."""
         return self.path(unit_id).is_file()
 
     def save(self, unit_id: str, result: Any) -> None:
+        """Store a unit's JSON-serialisable result atomically."""
         atomic_write_text(self.path(unit_id), json.dumps({"unit": unit_id, "result": result}, sort_keys=True))
 
     def load(self, unit_id: str) -> Any:
+        """A stored unit's result."""
         with open(self.path(unit_id), encoding="utf-8") as f:
             return json.load(f)["result"]
 
     def done(self, unit_ids: Iterable[str]) -> list[str]:
+        """Those of unit_ids that are stored, in the given order."""
         return [u for u in unit_ids if self.is_done(u)]
 
     def clear(self) -> None:
+        """Drop every stored unit (the whole OUT/.units/ folder)."""
         shutil.rmtree(self.dir, ignore_errors=True)
 
     def sweep_temporaries(self) -> int:

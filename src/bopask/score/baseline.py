@@ -16,7 +16,7 @@ from typing import Literal, get_args
 import numpy as np
 
 from bopask.score.dialects import detect_dialect
-from bopask.score.formats import format_answer, target_points, yes_no
+from bopask.score.formats import YES_NO_TYPES, format_answer, target_points, yes_no
 
 Kind = Literal["oracle", "noisy-oracle", "center", "random"]
 KINDS: tuple[str, ...] = get_args(Kind)
@@ -30,7 +30,7 @@ def baseline_answer(rec: dict, kind: str, rng: np.random.Generator, noise_px: fl
     t, tgt = rec["type"], rec["target"]
     size = (int(rec["image_size"][0]), int(rec["image_size"][1]))
     dialect = coords or detect_dialect(str(rec.get("question", "")), size)
-    if t in ("spatial", "depth"):
+    if t in YES_NO_TYPES:
         label = bool(tgt["label"])
         if kind == "noisy-oracle":
             label ^= bool(rng.random() < flip)

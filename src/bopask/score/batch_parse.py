@@ -18,7 +18,7 @@ import numpy as np
 
 from bopask.score.dialects import base_of, full_scale
 from bopask.score.formats import GRASP_LABELS
-from bopask.score.parse import _EMPTY_LIST, _PAIR, parse_answer, parse_grasp_published, parse_yes_no
+from bopask.score.parse import EMPTY_LIST_RE, PAIR_RE, parse_answer, parse_grasp_published, parse_yes_no
 
 # Bounded digits: a fast-path number is always finite, as the lenient reader's `_finite` requires.
 _N = r"-?\d{1,12}(?:\.\d{1,12})?"
@@ -61,7 +61,7 @@ def _fast_points(text: object, yx: bool) -> tuple[list[tuple[str, str]], bool] |
             return None
         pairs = _TAG[yx].findall(text)
         return ([(x, y) for y, x in pairs] if yx else pairs), False
-    pairs = _PAIR.findall(text)
+    pairs = PAIR_RE.findall(text)
     return (pairs, yx) if pairs else None
 
 
@@ -166,7 +166,7 @@ def _fast_valid(qa_type: str, texts: list[object], counts: np.ndarray) -> np.nda
     if qa_type == "trajectory":
         return counts >= 2
     # a fast-path rearrangement text is its own clean text: an explicit empty list counts as valid
-    empty = [c == 0 and _EMPTY_LIST.search(t) is not None for c, t in zip(counts.tolist(), texts, strict=True)]
+    empty = [c == 0 and EMPTY_LIST_RE.search(t) is not None for c, t in zip(counts.tolist(), texts, strict=True)]
     return (counts >= 1) | np.asarray(empty, dtype=bool)
 
 

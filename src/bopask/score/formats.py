@@ -34,6 +34,7 @@ GRASP_KEYS: tuple[str, ...] = ("center", "left_base", "right_base", "left_tip", 
 GRASP_LABELS: tuple[str, ...] = ("Grasp center", "Left finger base", "Right finger base",
                                  "Left finger tip", "Right finger tip")
 POINT_TYPES: tuple[str, ...] = ("pose", "grasp", "trajectory", "rearrangement")
+YES_NO_TYPES: tuple[str, ...] = ("spatial", "depth")
 
 
 def target_points(qa_type: str, target: Mapping[str, Any]) -> np.ndarray:
@@ -71,7 +72,7 @@ def format_answer(qa_type: str, target_or_points: Any, image_size: tuple[int, in
     """
     if style not in STYLES:
         raise ValueError(f"unknown answer style {style!r}; choose one of: {', '.join(STYLES)}")
-    if qa_type in ("spatial", "depth"):
+    if qa_type in YES_NO_TYPES:
         label = target_or_points["label"] if isinstance(target_or_points, Mapping) else target_or_points
         return yes_no(bool(label))
     if qa_type not in POINT_TYPES:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bopask.score.dialects import base_of, to_pixels
-from bopask.score.formats import GRASP_LABELS
+from bopask.score.formats import GRASP_LABELS, YES_NO_TYPES
 
 _NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _UNUM = r"(?:\d+\.?\d*|\.\d+)"
@@ -30,9 +30,10 @@ _FENCE = re.compile(r"```[\w+-]*[ \t]*\n?(.*?)```", re.S)
 _CODE_TAG = re.compile(r"</?code>", re.I)
 _TAG = re.compile(r"<points?\b([^<>]*)>([^<]*)", re.I)
 _ATTR = re.compile(r"([A-Za-z_][A-Za-z_-]*\d*)\s*=\s*[\"']?\s*(" + _NUM + ")")
-_PAIR = re.compile(r"[\[(]\s*(" + _NUM + r")\s*,\s*(" + _NUM + r")\s*[\])]")
+# Public: batch_parse's fast path reads bare pairs and empty lists with these same patterns.
+PAIR_RE = re.compile(r"[\[(]\s*(" + _NUM + r")\s*,\s*(" + _NUM + r")\s*[\])]")
+EMPTY_LIST_RE = re.compile(r"\[\s*\]")
 _XY = re.compile(r"[\"']?\bx[\"']?\s*[:=]\s*(" + _NUM + r")\s*,\s*[\"']?\by[\"']?\s*[:=]\s*(" + _NUM + ")", re.I)
-_EMPTY_LIST = re.compile(r"\[\s*\]")
 _YES_NO = re.compile(r"\b(yes|no|true|false)\b", re.I)
 
 
@@ -85,7 +86,7 @@ def written_points(text: str) -> tuple[list[tuple[float, float]], bool]:
     named = [p for attrs, _ in _TAG.findall(text) for p in _tag_points(attrs)]
     if named:
         return named, True
-    bare = [p for a, b in _PAIR.findall(text) if (p := _finite(a, b)) is not None]
+    bare = [p for a, b in PAIR_RE.findall(text) if (p := _finite(a, b)) is not None]
     if bare:
         return bare, False
     return [p for a, b in _XY.findall(text) if (p := _finite(a, b)) is not None], True
@@ -197,7 +198,7 @@ def parse_answer(qa_type: str, text: object, image_size: tuple[int, int], dialec
     Valid: pose 8 points, grasp 5 points, trajectory ≥ 2 points, rearrangement ≥ 1 point or an
     explicit empty list, spatial / depth a yes/no word.
     """
-    if qa_type in ("spatial", "depth"):
+    if qa_type in YES_NO_TYPES:
         label = parse_yes_no(text)
         return ParsedAnswer(label is not None, label=label)
     if qa_type == "grasp":
@@ -210,5 +211,5 @@ def parse_answer(qa_type: str, text: object, image_size: tuple[int, int], dialec
     elif qa_type == "trajectory":
         valid = n >= 2
     else:
-        valid = n >= 1 or bool(_EMPTY_LIST.search(clean_text(text)))
+        valid = n >= 1 or bool(EMPTY_LIST_RE.search(clean_text(text)))
     return ParsedAnswer(valid, points=pts)

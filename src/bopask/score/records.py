@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -21,21 +21,39 @@ def qa_files(out: Path) -> list[Path]:
     return files
 
 
+def iter_jsonl(path: Path) -> Iterator[tuple[int, Any]]:
+    """(line number, parsed value) of each non-blank line of a UTF-8 JSONL file; a line that is not JSON
+    raises InputError naming the file and the line."""
+    with open(path, encoding="utf-8") as f:
+        for lineno, line in enumerate(f, 1):
+            if not line.strip():
+                continue
+            try:
+                value = json.loads(line)
+            except json.JSONDecodeError as e:
+                raise InputError(f"line {lineno}: not JSON ({e.msg})", path) from None
+            yield lineno, value
+
+
 def iter_records(out: Path) -> Iterator[dict[str, Any]]:
     """Every record of `out/qa/*.jsonl`; a malformed line raises InputError naming file and line."""
     for path in qa_files(out):
-        with open(path, encoding="utf-8") as f:
-            for lineno, line in enumerate(f, 1):
-                if not line.strip():
-                    continue
-                try:
-                    rec = json.loads(line)
-                except json.JSONDecodeError as e:
-                    raise InputError(f"line {lineno}: not JSON ({e.msg})", path) from None
-                if not isinstance(rec, dict) or not _RECORD_KEYS <= rec.keys():
-                    raise InputError(f"line {lineno}: not a question-answer record (needs id, type, "
-                                     "image_size, target)", path)
-                yield rec
+        for lineno, rec in iter_jsonl(path):
+            if not isinstance(rec, dict) or not _RECORD_KEYS <= rec.keys():
+                raise InputError(f"line {lineno}: not a question-answer record (needs id, type, "
+                                 "image_size, target)", path)
+            yield rec
+
+
+def write_jsonl(path: Path, rows: Iterable[Any]) -> int:
+    """Write each row as one JSON line (ASCII-escaped) to `path`, creating its folder; returns how many."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    n = 0
+    with open(path, "w", encoding="utf-8") as f:
+        for row in rows:
+            f.write(json.dumps(row) + "\n")
+            n += 1
+    return n
 
 
 def read_predictions(path: Path) -> tuple[dict[str, Any], dict[str, int]]:

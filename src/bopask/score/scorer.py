@@ -18,7 +18,7 @@ import numpy as np
 from bopask.score import metrics
 from bopask.score.batch_parse import PointAnswers, read_labels, read_point_answers
 from bopask.score.dialects import check_dialect, detect_dialect
-from bopask.score.formats import GRASP_KEYS, QA_TYPES
+from bopask.score.formats import GRASP_KEYS, QA_TYPES, YES_NO_TYPES
 
 METRIC_VERSION = 1
 METRICS: dict[str, tuple[str, ...]] = {
@@ -107,7 +107,7 @@ def _score_all(records: Iterable[dict], predictions: dict[str, Any], coords: str
             continue
         wh = rec["image_size"]
         size = (int(wh[0]), int(wh[1]))
-        if t in _LABEL_TYPES:
+        if t in YES_NO_TYPES:
             dialect = ""
         else:
             dialect = coords or detect_dialect(str(rec.get("question", "")), size)
@@ -125,7 +125,6 @@ def _score_all(records: Iterable[dict], predictions: dict[str, Any], coords: str
     return Scored(types, len(predictions) - len(order), order)
 
 
-_LABEL_TYPES = ("spatial", "depth")
 # the part of a record's target that its type's metrics read
 _KEPT = {"pose": lambda tg: tg["corners_2d"], "grasp": lambda tg: [tg["points_2d"][k] for k in GRASP_KEYS],
          "trajectory": lambda tg: tg["path_2d"], "rearrangement": lambda tg: tg["blockers"],
@@ -142,7 +141,7 @@ def _collect(rows: list[tuple], missing: int) -> TypeScores:
 
 
 def _read_answers(t: str, ts: TypeScores) -> None:
-    if t in _LABEL_TYPES:
+    if t in YES_NO_TYPES:
         ts.labels = read_labels(ts.texts)
         ts.valid = np.array([p is not None for p in ts.labels], dtype=bool)
     else:
@@ -239,7 +238,7 @@ def per_sample_rows(scored: Scored) -> Iterator[dict[str, Any]]:
     for t, i in scored.order:
         ts = scored.types[t]
         row: dict[str, Any] = {"id": ts.ids[i], "type": t, "valid": valid[t][i]}
-        row["parsed"] = ts.labels[i] if t in ("spatial", "depth") else _points_json(ts.points.of(i))
+        row["parsed"] = ts.labels[i] if t in YES_NO_TYPES else _points_json(ts.points.of(i))
         if t == "grasp":
             row["parsed_published"] = _points_json(ts.published.of(i))
         for m in METRICS[t]:

@@ -33,6 +33,7 @@ BASKET_FLOOR_M = 0.01
 GOAL_CENTER_M = (0.05, 0.50)
 GOAL_SIZE_M = 0.36
 EDGE_GAP_M = 0.035  # item to basket wall at an edge slot: room for a finger and its clearance
+FINGER_ROOM_M = 0.02  # edge items to the +y wall: a finger (12 mm) closing along y still fits
 CARRY_CLEARANCE_M = 0.05  # carried item's bottom above every top on the way
 TIPPED_DEG = 30.0  # an item tilted more than this is not standing where it was put
 
@@ -116,20 +117,21 @@ def shopping_layout(seed: int, n_items: int = 3) -> tuple[Layout, list[str], lis
 
 
 def basket_slots(layout: Layout, roles: list[str]) -> np.ndarray:
-    """Where each item's bottom centre goes in the basket (N, 2) [m]: bottles along the middle, the
-    rest against the ±x walls (EDGE_GAP_M from them), alternating."""
-    (bx, by), (ix, _) = BASKET_CENTER_M, BASKET_INNER_M
-    bottles = [i for i, r in enumerate(roles) if r == "bottle"]
+    """Where each item's bottom centre goes in the basket (N, 2) [m]: bottles along the middle (x) from
+    the −y wall, 0.08 apart; the rest against the ±x walls (EDGE_GAP_M from them), alternating, from the
+    +y wall. The two ends keep a wide item (a 13 cm tea box does not fit beside a middle bottle in x)
+    and a hand's palm, which spans 20 cm along its closing axis above the grasped item, off the bottles."""
+    (bx, by), (ix, iy) = BASKET_CENTER_M, BASKET_INNER_M
+    half = np.stack([np.ptp(o.vertices_world()[:, :2], 0) / 2 for o in layout.objects])
     out = np.zeros((len(roles), 2))
-    for k, i in enumerate(bottles):
-        out[i] = [bx, by + (k - (len(bottles) - 1) / 2) * 0.08]
-    edge = 0
+    bottle = edge = 0
     for i, r in enumerate(roles):
         if r == "bottle":
+            out[i] = [bx, by - iy / 2 + half[i, 1] + bottle * 0.08]
+            bottle += 1
             continue
-        half_x = float(np.ptp(layout.objects[i].vertices_world()[:, 0])) / 2
         side = 1 if edge % 2 == 0 else -1
-        out[i] = [bx + side * (ix / 2 - EDGE_GAP_M - half_x), by + (edge // 2) * 0.08]
+        out[i] = [bx + side * (ix / 2 - EDGE_GAP_M - half[i, 0]), by + iy / 2 - FINGER_ROOM_M - half[i, 1] - (edge // 2) * 0.08]
         edge += 1
     return out
 
@@ -140,9 +142,19 @@ def goal_slots(n: int) -> np.ndarray:
     return np.stack([GOAL_CENTER_M[0] + xs, np.full(n, GOAL_CENTER_M[1])], axis=1)
 
 
-def hits_fixtures(grasp: Grasp, scene: SimScene, gripper: Gripper = FRANKA_HAND, samples: int = 5) -> bool:
-    """Whether the open hand at the grasp or at its pre-grasp stand-off overlaps a solid fixture:
-    each gripper box (fingers, palm, corridor) sampled on a samples³ grid against the fixture boxes."""
+def hits_fixtures(grasp: Grasp, scene: SimScene, gripper: Gripper = FRANKA_HAND, samples: int = 5,
+                  skip: int | None = None) -> bool:
+    """Whether the open hand at the grasp or at its pre-grasp stand-off overlaps a solid fixture (and,
+    with `skip`, the bounding box of an object other than Layout.objects[skip] as it lies now): each
+    gripper box (fingers, palm, corridor) sampled on a samples³ grid against those boxes."""
+    boxes = [(f.center_world, f.half_size_m) for f in scene.fixtures if f.solid]
+    if skip is not None:
+        from bopask.sim.place import posed_vertices
+
+        for i in range(len(scene.object_body_ids)):
+            if i != skip:
+                v = posed_vertices(scene, i)
+                boxes.append(((v.min(0) + v.max(0)) / 2, np.ptp(v, 0) / 2))
     c, h = gripper_boxes(np.array([gripper.opening_m(grasp.width_m)]), gripper)
     g = np.linspace(-1.0, 1.0, samples)
     grid = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
@@ -150,9 +162,8 @@ def hits_fixtures(grasp: Grasp, scene: SimScene, gripper: Gripper = FRANKA_HAND,
     T = grasp.T_world_from_grasp
     for back in (0.0, scene.cfg.approach_m):
         p = transform_points(T, pts - [0.0, 0.0, back])
-        for f in scene.fixtures:
-            if f.solid and np.any(np.all(np.abs(p - f.center_world) < f.half_size_m, axis=1)):
-                return True
+        if any(np.any(np.all(np.abs(p - center) < half, axis=1)) for center, half in boxes):
+            return True
     return False
 
 
@@ -166,11 +177,12 @@ def current_layout(scene: SimScene) -> Layout:
 
 
 def pick_grasp(scene: SimScene, index: int) -> Grasp | None:
-    """The best grasp on object `index` as it lies now whose hand misses every fixture."""
+    """The best grasp on object `index` as it lies now whose hand misses every fixture and the other
+    objects (a palm over a standing neighbour would push it over)."""
     from bopask.grasp.api import GraspConfig, object_grasps
 
     grasps = object_grasps(current_layout(scene), index, scene.gripper, GraspConfig(top_k=40))
-    return next((g for g in grasps if not hits_fixtures(g, scene, scene.gripper)), None)
+    return next((g for g in grasps if not hits_fixtures(g, scene, scene.gripper, skip=index)), None)
 
 
 def _tops_m(scene: SimScene, skip: int) -> float:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bopask.geometry import invert_T, make_T
+from bopask.geometry import centred_K, invert_T, make_T
 
 ELEVATION_DEG = (30.0, 70.0)
 DISTANCE_M = (0.6, 1.2)
@@ -14,8 +14,7 @@ TARGET_JITTER_M = 0.03
 
 def intrinsics(width: int, height: int) -> np.ndarray:
     """K (3, 3) of the synthetic sensor at width x height [px]."""
-    f = FX_AT_640 * width / 640.0
-    return np.array([[f, 0.0, width / 2.0], [0.0, f, height / 2.0], [0.0, 0.0, 1.0]])
+    return centred_K(FX_AT_640 * width / 640.0, width, height)
 
 
 def look_at(eye_world: np.ndarray, target_world: np.ndarray) -> np.ndarray:

@@ -48,6 +48,7 @@ class SynthModel:
 
     @property
     def revolved(self) -> bool:
+        """Whether the mesh is a revolved profile (can, bottle, jar, bowl) rather than a box."""
         return self.item.kind != "box"
 
 

@@ -34,6 +34,8 @@ class Card:
 
 @dataclass(frozen=True)
 class ReportPage:
+    """Everything the report's HTML page shows."""
+
     title: str
     summary: Mapping[str, object]
     manifest: Mapping[str, object]

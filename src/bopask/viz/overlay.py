@@ -39,6 +39,7 @@ class Pen:
 
     @staticmethod
     def for_image(width: int, height: int) -> Pen:
+        """The pen for an image of width x height [px]: lines ~1/160 of its shorter side, at least 3 px."""
         side = min(width, height)
         w = max(3, round(side / 160))
         return Pen(w, w + 2, ImageFont.load_default(size=max(10, side // 24)))

@@ -7,7 +7,6 @@ same files.
 
 from __future__ import annotations
 
-import json
 import shutil
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -18,19 +17,12 @@ from PIL import Image
 
 from bopask.errors import InputError
 from bopask.io.images import read_json, read_rgb, write_png
+from bopask.score.formats import POINT_TYPES, QA_TYPES, YES_NO_TYPES, target_points
 from bopask.score.records import iter_records
 from bopask.viz.html import Card, ReportPage, render_page
 from bopask.viz.overlay import draw_record
 from bopask.viz.plots import dataset_plots
-from bopask.viz.stats import (
-    QA_TYPES,
-    YES_NO_TYPES,
-    answer_class,
-    dataset_stats,
-    frame_key,
-    referenced_gt_idx,
-    scene_key,
-)
+from bopask.viz.stats import answer_class, dataset_stats, frame_key, referenced_gt_idx, scene_key
 
 REPORT_DIR = "report"
 THUMB_DIR = "img"
@@ -134,11 +126,11 @@ class ScoredPredictions:
 def score_for_report(out: Path, predictions: Path, report_dir: Path, coords: str | None = None) -> ScoredPredictions:
     """Score predictions with `bopask score` (writing its per-sample file into the report folder)."""
     from bopask.commands.score import ScoreConfig, score
-    from bopask.score.records import read_predictions
+    from bopask.score.records import iter_jsonl, read_predictions
 
     per_sample = report_dir / PER_SAMPLE_FILE
     metrics = score(ScoreConfig(predictions=Path(predictions), qa=Path(out), coords=coords, per_sample=per_sample))
-    rows = [json.loads(line) for line in per_sample.read_text(encoding="utf-8").splitlines() if line.strip()]
+    rows = [r for _, r in iter_jsonl(per_sample)]
     return ScoredPredictions(metrics, {r["id"]: r for r in rows}, read_predictions(Path(predictions))[0])
 
 
@@ -166,8 +158,6 @@ def focus_box(record: Mapping, prediction_points: np.ndarray | None, anchors_px:
     by FOCUS_MARGIN and to at least FOCUS_MIN_FRAC of the image width; None when that is the whole image,
     and for yes/no records (their answer is written in the image's corner).
     """
-    from bopask.score.formats import POINT_TYPES, target_points
-
     if record["type"] in YES_NO_TYPES:
         return None
     pts = [np.asarray([anchors_px[g] for g in referenced_gt_idx(record) if g in anchors_px], float).reshape(-1, 2)]

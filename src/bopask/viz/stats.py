@@ -12,8 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-QA_TYPES = ("pose", "grasp", "trajectory", "rearrangement", "spatial", "depth")
-YES_NO_TYPES = ("spatial", "depth")
+from bopask.score.formats import QA_TYPES, YES_NO_TYPES
 
 
 def frame_key(record: Mapping) -> str:

@@ -11,7 +11,7 @@ import numpy as np
 from bopask.errors import FrameSkipped, InputError
 from bopask.geometry import transform_directions, transform_points
 from bopask.io.capture import Capture
-from bopask.perception.cloud import VOXEL_M, depth_to_cloud, estimate_normals, remove_outliers, voxel_down
+from bopask.perception.cloud import VOXEL_M, depth_to_cloud, estimate_normals, object_cloud, voxel_down
 from bopask.perception.masks import instance_masks
 from bopask.scene import Layout, SceneObject, View
 from bopask.world.plane import PlaneConfig, WorldEstimate, world_from_depth
@@ -42,8 +42,7 @@ def capture_layout(capture: Capture, seed: int = 0, cfg: PlaneConfig | None = No
     ids, masks = instance_masks(capture.instance_mask) if capture.instance_mask is not None else ([], [])
     skipped = []
     for iid, m in zip(ids, masks, strict=True):
-        pts = voxel_down(depth_to_cloud(capture.depth_m, capture.K, m)[0], VOXEL_M)
-        pts = remove_outliers(pts)
+        pts = object_cloud(capture.depth_m, capture.K, m, VOXEL_M)
         if len(pts) < MIN_OBJECT_POINTS:
             skipped.append(iid)
             continue

@@ -23,6 +23,14 @@ class Plane:
         return points @ self.normal + self.d
 
 
+def plane_basis(n: np.ndarray) -> np.ndarray:
+    """Two orthonormal in-plane axes (2, 3) of the plane with unit normal n (3,); (u, v, n) is right-handed."""
+    a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    u = np.cross(n, a)
+    u /= np.linalg.norm(u)
+    return np.stack([u, np.cross(n, u)])
+
+
 def fit_plane_lsq(points: np.ndarray, weights: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """Weighted total-least-squares plane (n (3,), d) of points (N, 3), N ≥ 3: the normal is the
     smallest principal axis of the weighted covariance.

@@ -15,7 +15,7 @@ import numpy as np
 
 from bopask.errors import FrameSkipped, InputError
 from bopask.geometry import box_corners, invert_T, make_T, transform_points
-from bopask.io.bop import BopDataset, Frame, T_world_from_cam, frame_key
+from bopask.io.bop import BopDataset, Frame, T_world_from_cam, frame_key, with_sensor
 from bopask.io.models import ModelInfo, ModelSet
 from bopask.perception.cloud import VOXEL_M, fuse_views
 from bopask.perception.masks import frame_masks, has_model
@@ -238,7 +238,6 @@ def scene_layouts(ds: BopDataset, split: str, scene_id: int, cfg: LayoutConfig |
     usable, missing = _usable_frames(ds, split, scene_id, frames, skipped, check_images=True, sensor=sensor)
     # A sensor's layouts are its own (registered within its frames), keyed like its frames (`test_cam1`).
     sc = ds.scene(split, scene_id, sensor)
-    split_part = f"{split}_{sc.sensor}" if sc.sensor else split
     out = []
     for g in _group_frames(usable, models, cfg):
         try:
@@ -260,6 +259,6 @@ def scene_layouts(ds: BopDataset, split: str, scene_id: int, cfg: LayoutConfig |
             meta |= {"residual_m": est.residual_m, "inliers": est.inliers, "camera_height_m": est.camera_height_m,
                      "world": {k: v for k, v in est.to_json().items() if k != "T_world_from_cam"}}
         # Named by its first frame, so a layout computed alone (one work unit) has the same key.
-        key = f"{ds.name}/{split_part}/{scene_id:06d}/layout_{views[0].im_id:06d}"
+        key = f"{ds.name}/{with_sensor(split, sc.sensor)}/{scene_id:06d}/layout_{views[0].im_id:06d}"
         out.append(Layout(key, objects, views, pts_w, "given" if est is None else est.source, meta))
     return out

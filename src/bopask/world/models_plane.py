@@ -15,7 +15,7 @@ from scipy.spatial import ConvexHull, QhullError
 from bopask.errors import FrameSkipped
 from bopask.geometry import transform_points
 from bopask.io.models import ObjectModel
-from bopask.world.fit import fit_plane_lsq
+from bopask.world.fit import fit_plane_lsq, plane_basis
 from bopask.world.frame import signed_towards_camera, world_from_plane
 from bopask.world.plane import WorldEstimate
 
@@ -36,17 +36,10 @@ def _stable(contact_xy: np.ndarray, centroid_xy: np.ndarray, tol_m: float = 0.00
     return bool(np.min(np.linalg.norm(contact_xy - centroid_xy, axis=1)) <= tol_m)
 
 
-def _basis(n: np.ndarray) -> np.ndarray:
-    a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    u = np.cross(n, a)
-    u /= np.linalg.norm(u)
-    return np.stack([u, np.cross(n, u)])
-
-
 def _evaluate(n: np.ndarray, d: float, objs: list[np.ndarray], cents: list[np.ndarray]
               ) -> tuple[int, int, list[np.ndarray]]:
     """Objects touching the plane, how many of them stably, and each one's contact vertices (or empty)."""
-    B = _basis(n)
+    B = plane_basis(n)
     touching = stable = 0
     contacts = []
     for v, c in zip(objs, cents, strict=True):

@@ -21,7 +21,7 @@ from bopask.errors import FrameSkipped
 from bopask.geometry import backproject
 from bopask.perception.cloud import estimate_normals, flying_pixels, valid_depth
 from bopask.perception.segments import DepthGrid, depth_grid, segment_percentiles, segments
-from bopask.world.fit import Plane, fit_plane_lsq, sequential_planes
+from bopask.world.fit import Plane, fit_plane_lsq, plane_basis, sequential_planes
 from bopask.world.frame import signed_towards_camera, world_from_plane
 
 
@@ -39,8 +39,8 @@ class PlaneConfig:
     close_cells: int = 3  # closing radius [cells] that bridges holes objects occlude in the table
     support_height_m: float = 0.4  # points up to this high above a plane may stand on it
     min_above_m: float = 0.01  # lower than this is the plane itself (noise)
-    seen_through_m: float = 0.03
-    normal_agreement: float = 0.866  # cos 30°: an inlier's own normal must be this close to the plane's  # points this far below a region would be hidden by it if it were real
+    seen_through_m: float = 0.03  # points this far below a region would be hidden by it if it were real
+    normal_agreement: float = 0.866  # cos 30°: an inlier's own normal must be this close to the plane's
     rest_tolerance_m: float = 0.03  # an object rests on a plane when its lowest points are this close
     min_object_height_m: float = 0.02  # a depth segment lower than this is plane noise, not an object
     segment_threshold_m: float = 0.012  # off-plane distance (at 1 m, growing with range) of object pixels
@@ -95,19 +95,12 @@ class _Candidate:
         return ij, inside
 
 
-def _plane_basis(n: np.ndarray) -> np.ndarray:
-    a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    u = np.cross(n, a)
-    u /= np.linalg.norm(u)
-    return np.stack([u, np.cross(n, u)])
-
-
 def _regions(plane: Plane, points: np.ndarray, normals: np.ndarray, cfg: PlaneConfig) -> list[_Candidate]:
     """The plane's inliers whose own normals agree with it, split into connected regions (holes closed)
     of at least min_area_m2. (Another surface crossing the plane leaves a strip of inliers that disagree.)
     """
     n, d = signed_towards_camera(plane.normal, plane.d)
-    basis = _plane_basis(n)
+    basis = plane_basis(n)
     inl = plane.inliers[np.abs(normals[plane.inliers] @ n) > cfg.normal_agreement]
     if len(inl) == 0:
         return []
