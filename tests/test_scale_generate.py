@@ -34,8 +34,8 @@ def tree_digest(out: Path) -> dict[str, str]:
     """sha256 of every file of a dataset except the unit store; the manifest without its `run` part."""
     digest = {}
     for p in sorted(out.rglob("*")):
-        if p.is_dir() or UNITS_DIR in p.parts:
-            continue
+        if p.is_dir() or any(part.startswith(".") for part in p.relative_to(out).parts):
+            continue  # the unit store and the model cache are working files, not the dataset
         data = p.read_bytes()
         if p.name == "manifest.json":
             m = json.loads(data)
@@ -85,3 +85,14 @@ def test_kill_then_rerun_gives_uninterrupted_output(many_layouts: Path, tmp_path
     assert m["run"]["units_resumed"] >= 2 and m["run"]["units_computed"] >= 1
     assert tree_digest(out) == ref
     assert not [q for q in out.rglob("*") if ".tmp" in q.name]
+
+
+def test_grasps_identical_with_a_shared_model_cache(many_layouts: Path, tmp_path: Path) -> None:
+    """Workers warm the model-frame grasp cache once (OUT/.cache) and give the serial run's grasps."""
+    kw = {"types": ("grasp",), "scenes": (0, 1, 2)}
+    m = generate(GenerateConfig(root=many_layouts, split="test", out=tmp_path / "g1", seed=3, progress=False, **kw))
+    assert m["counts"]["grasp"] > 0
+    generate(GenerateConfig(root=many_layouts, split="test", out=tmp_path / "g2", seed=3, progress=False,
+                            workers=2, **kw))
+    assert (tmp_path / "g1" / "qa" / "grasp.jsonl").read_bytes() == (tmp_path / "g2" / "qa" / "grasp.jsonl").read_bytes()
+    assert list((tmp_path / "g2" / ".cache" / "models").glob("obj_*.npz"))

@@ -7,6 +7,9 @@ a single-view completion of the hidden side (`single_view`). World frame z-up, t
 
 from __future__ import annotations
 
+import hashlib
+import io
+from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -21,6 +24,8 @@ from bopask.grasp.nms import nms, suppressed
 from bopask.grasp.sampler import GraspSet, SamplerParams, edge_flags, sample_grasps
 from bopask.grasp.single_view import complete_object
 from bopask.grasp.types import Grasp
+from bopask.io.models import ObjectModel
+from bopask.scale.store import atomic_write_bytes
 from bopask.scene import Layout, SceneObject
 
 OWN_POINTS_M = 0.005  # scene-cloud points this close to the grasped object's own points are that object
@@ -53,13 +58,38 @@ EDGE_RADIUS_M = 0.004  # a sample is at an edge when a facet this close turns mo
 EDGE_ANGLE_DEG = 45.0
 
 
+def _model_cached(obj: SceneObject, key: tuple, compute: Callable[[], tuple[np.ndarray, ...]]
+                  ) -> tuple[np.ndarray, ...]:
+    """`compute()` memoised on the model and, when the model has a cache_dir, on disk, so that worker
+    processes share it (once per dataset); keyed by the mesh itself and `key`."""
+    assert obj.model is not None
+    m = obj.model
+    if key in m._cache:
+        return m._cache[key]
+    path = None
+    if m.cache_dir is not None:
+        h = hashlib.sha1(repr(key).encode() + m.vertices_m.tobytes() + m.faces.tobytes()).hexdigest()[:24]
+        path = m.cache_dir / f"obj_{m.obj_id:06d}_{h}.npz"
+        if path.is_file():
+            with np.load(path) as z:
+                m._cache[key] = tuple(z[f"a{i}"] for i in range(len(z.files)))
+            return m._cache[key]
+    val = tuple(compute())
+    if path is not None:
+        buf = io.BytesIO()
+        np.savez(buf, **{f"a{i}": a for i, a in enumerate(val)})
+        atomic_write_bytes(path, buf.getvalue())
+    m._cache[key] = val
+    return val
+
+
 def _surface(obj: SceneObject, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Surface samples (n, 3) [m, model frame] with unit normals averaged over NORMAL_RADIUS_M and over
     CHECK_RADIUS_M of surface (n, 3) each, and edge flags (n,) bool (facets facing the opposite way, the
     far side of a thin wall, count in neither). Cached on the model."""
     assert obj.model is not None
-    key = ("grasp_surface", n, seed)
-    if key not in obj.model._cache:
+
+    def compute() -> tuple[np.ndarray, ...]:
         mesh = obj.model.mesh
         p, face = trimesh.sample.sample_surface(mesh, n, seed=seed)
         dense, dface = trimesh.sample.sample_surface(mesh, 8 * n, seed=seed + 1)
@@ -74,8 +104,9 @@ def _surface(obj: SceneObject, n: int, seed: int) -> tuple[np.ndarray, np.ndarra
             out.append(nrm / np.linalg.norm(nrm, axis=1, keepdims=True))
         dots = np.einsum("nki,ni->nk", fn[dface[np.where(np.isfinite(dist), idx, 0)]], out[0])
         turned = (dist <= EDGE_RADIUS_M) & (dots > -0.5) & (dots < np.cos(np.deg2rad(EDGE_ANGLE_DEG)))
-        obj.model._cache[key] = (np.asarray(p), out[0], out[1], turned.any(1))
-    return obj.model._cache[key]
+        return (np.asarray(p), out[0], out[1], turned.any(1))
+
+    return _model_cached(obj, ("grasp_surface", n, seed), compute)
 
 
 def model_surface_samples(obj: SceneObject, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -115,12 +146,14 @@ def _local_grasps(layout: Layout, obj: SceneObject, gripper: Gripper, cfg: Grasp
     """Grasps in the world frame before table, preference, NMS and neighbour tests."""
     params = cfg.sampler_params()
     if obj.model is not None:
-        key = ("grasp_set", gripper, params, cfg.n_points, cfg.seed)
-        if key not in obj.model._cache:
+        def compute() -> tuple[np.ndarray, ...]:
             p, n, n_check, edge = _surface(obj, cfg.n_points, cfg.seed)
-            obj.model._cache[key] = sample_grasps(p, n, gripper, params, np.random.default_rng([cfg.seed, obj.obj_id]),
-                                                  pair_points=~edge, check_normals=n_check, edge_points=edge)
-        return obj.model._cache[key].transformed(obj.T_world_from_model)
+            gs = sample_grasps(p, n, gripper, params, np.random.default_rng([cfg.seed, obj.obj_id]),
+                               pair_points=~edge, check_normals=n_check, edge_points=edge)
+            return tuple(getattr(gs, f.name) for f in fields(GraspSet))
+
+        arrays = _model_cached(obj, ("grasp_set", gripper, params, cfg.n_points, cfg.seed), compute)
+        return GraspSet(*arrays).transformed(obj.T_world_from_model)
     cloud = _capture_cloud(layout, obj)
     if len(cloud.points) < 10:
         return GraspSet(np.zeros((0, 4, 4)), np.zeros(0), np.zeros((0, 2, 3)), np.zeros((0, 2, 3)), np.zeros(0))
@@ -351,3 +384,12 @@ def object_grasps(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND
 
 __all__ = ["GraspConfig", "grasp_candidates", "colliding_objects", "colliding_objects_batch", "object_grasps",
            "candidate_set", "scored_set", "approach_preference", "collision_points_world"]
+
+
+def warm_model_grasps(model: ObjectModel, gripper: Gripper = FRANKA_HAND, cfg: GraspConfig | None = None) -> None:
+    """Compute (or load) a model's model-frame grasp candidates and surface samples into its cache, so that
+    every layout, instance and worker process reuses them."""
+    cfg = cfg or GraspConfig()
+    obj = SceneObject(model.obj_id, 0, np.eye(4), model)
+    _surface(obj, cfg.n_collision_points, cfg.seed)
+    _local_grasps(Layout("warm", [obj], []), obj, gripper, cfg)

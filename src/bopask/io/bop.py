@@ -317,8 +317,10 @@ class Scene:
 class BopDataset:
     """A BOP dataset root: `models/` (or `models_eval/`) and split folders of scene folders."""
 
-    def __init__(self, root: str | Path, name: str | None = None) -> None:
+    def __init__(self, root: str | Path, name: str | None = None, cache_dir: str | Path | None = None) -> None:
+        """cache_dir: where the models' derived arrays persist (shared by worker processes); None: memory only."""
         self.root = Path(root)
+        self.cache_dir = None if cache_dir is None else Path(cache_dir)
         if not self.root.is_dir():
             raise InputError("dataset root is not a folder", self.root)
         self.name = name or self.root.name
@@ -329,7 +331,7 @@ class BopDataset:
         """The object models (models/ preferred; models_eval/ when that is all there is)."""
         for sub in ("models", "models_eval"):
             if (self.root / sub / "models_info.json").is_file():
-                return ModelSet(self.root / sub)
+                return ModelSet(self.root / sub, self.cache_dir)
         raise InputError("no models/models_info.json", self.root / "models")
 
     @property

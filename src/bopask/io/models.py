@@ -63,6 +63,7 @@ class ObjectModel:
     faces: np.ndarray  # (F, 3) int64
     info: ModelInfo
     vertex_colors: np.ndarray | None = None  # (V, 3) uint8
+    cache_dir: Path | None = None  # where derived arrays (grasp candidates, surface samples) persist, if anywhere
     _cache: dict = field(default_factory=dict, repr=False)
 
     @cached_property
@@ -120,8 +121,10 @@ def write_ply(path: Path, vertices: np.ndarray, faces: np.ndarray, normals: np.n
 class ModelSet:
     """The models/ folder of a BOP dataset: info read at once, meshes loaded on first use."""
 
-    def __init__(self, models_dir: Path) -> None:
+    def __init__(self, models_dir: Path, cache_dir: Path | None = None) -> None:
+        """cache_dir: a folder where each model's derived arrays persist across processes (None: memory only)."""
         self.dir = Path(models_dir)
+        self.cache_dir = None if cache_dir is None else Path(cache_dir)
         info_path = self.dir / "models_info.json"
         raw = read_json(info_path)
         if not isinstance(raw, dict):
@@ -151,7 +154,7 @@ class ModelSet:
                              self.dir / "models_info.json")
         if obj_id not in self._models:
             v, f, c = load_ply(self.path(obj_id))
-            self._models[obj_id] = ObjectModel(obj_id, v * 1e-3, f, self.info[obj_id], c)
+            self._models[obj_id] = ObjectModel(obj_id, v * 1e-3, f, self.info[obj_id], c, self.cache_dir)
         return self._models[obj_id]
 
 

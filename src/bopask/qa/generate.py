@@ -62,9 +62,32 @@ class Unit:
 
 
 @lru_cache(maxsize=4)
-def _dataset(root: str, name: str | None) -> BopDataset:
+def _dataset(root: str, name: str | None, cache_dir: str | None = None) -> BopDataset:
     # One reader per worker process, so scene JSON and models are parsed once per process.
-    return BopDataset(root, name=name)
+    return BopDataset(root, name=name, cache_dir=cache_dir)
+
+
+def model_cache_dir(cfg: GenerateConfig) -> str:
+    """Where the models' grasp candidates persist, shared by every worker: OUT/.cache/models."""
+    return str(Path(cfg.out) / ".cache" / "models")
+
+
+def warm_models(ds: BopDataset, units: list[Unit], cfg: GenerateConfig, progress: bool) -> int:
+    """Model-frame grasp candidates of every object the units show, computed once for the whole dataset
+    (before workers start, so that none of them repeats it); returns how many models were warmed."""
+    from tqdm import tqdm
+
+    from bopask.grasp.api import warm_model_grasps
+
+    obj_ids: set[int] = set()
+    for u in units:
+        sc = ds.scene(cfg.split, u.scene_id, u.sensor)
+        for im in u.frames:
+            obj_ids.update(i.obj_id for i in sc.frame(im).instances if i.obj_id in ds.models)
+    cached = BopDataset(cfg.root, name=cfg.dataset_name, cache_dir=model_cache_dir(cfg)).models
+    for oid in tqdm(sorted(obj_ids), desc="model grasps", unit="model", file=sys.stderr, disable=not progress):
+        warm_model_grasps(cached.get(oid))
+    return len(obj_ids)
 
 
 def _at(sensor: str | None) -> dict:
@@ -84,7 +107,7 @@ def unit_job(cfg: GenerateConfig, unit: Unit) -> dict:
     """Records of one unit (pure given the dataset on disk): {"records": JSONL text, "side": {...}}."""
     from bopask.world.layouts import scene_layouts
 
-    ds = _dataset(str(cfg.root), cfg.dataset_name)
+    ds = _dataset(str(cfg.root), cfg.dataset_name, model_cache_dir(cfg))
     errs: list[FrameSkipped] = []
     layouts = scene_layouts(ds, cfg.split, unit.scene_id, cfg.layout_config(), frames=list(unit.frames), skipped=errs,
                             sensor=unit.sensor)
@@ -245,6 +268,8 @@ def generate(cfg: GenerateConfig) -> dict:
     todo = [u for u in units if not store.is_done(u.id)]
     engine = EngineConfig(cfg.engine, cfg.workers, cfg.address)
     n_todo = sum(len(u.frames) for u in todo)
+    if (engine.engine == "ray" or engine.workers > 1) and len(todo) > 1 and {"grasp", "rearrangement"} & set(cfg.types):
+        warm_models(ds, todo, cfg, cfg.progress)
     with tqdm(total=n_todo, desc="generate", unit="frame", file=sys.stderr, disable=not cfg.progress) as bar:
         for i, res in map_units(partial(unit_job, cfg), todo, engine):
             store.save(todo[i].id, res)
