@@ -9,7 +9,7 @@ import tempfile
 import time
 from pathlib import Path
 
-SCENES, FRAMES, OBJECTS = 8, 6, 5
+SCENES, FRAMES, OBJECTS = 8, 12, 5
 
 
 def _floor(root: Path) -> tuple[int, float]:

@@ -35,6 +35,10 @@ from bopask.score.formats import QA_TYPES
 _NEUTRAL = ("out", "progress", "link_images", "llm_cache", "engine", "workers", "address", "overwrite")
 
 
+# What a unit imports (open3d, trimesh, scipy, the planners): loaded once in the worker pool's server.
+_UNIT_MODULES = ("bopask.world.layouts", "bopask.qa.records", "bopask.grasp.api", "bopask.plan.api")
+
+
 def config_hash(cfg: GenerateConfig) -> str:
     """16 hex digits of the options that change what is written: stored units are reused only under it."""
     d = {k: v for k, v in cfg.to_json().items() if k not in _NEUTRAL}
@@ -266,7 +270,7 @@ def generate(cfg: GenerateConfig) -> dict:
     store.sweep_temporaries()
     atomic_write_text(stamp, h + "\n")
     todo = [u for u in units if not store.is_done(u.id)]
-    engine = EngineConfig(cfg.engine, cfg.workers, cfg.address)
+    engine = EngineConfig(cfg.engine, cfg.workers, cfg.address, preload=_UNIT_MODULES)
     n_todo = sum(len(u.frames) for u in todo)
     if (engine.engine == "ray" or engine.workers > 1) and len(todo) > 1 and {"grasp", "rearrangement"} & set(cfg.types):
         warm_models(ds, todo, cfg, cfg.progress)

@@ -22,11 +22,18 @@ class EngineConfig:
     engine: Engine = "local"
     workers: int = 1
     address: str | None = None  # Ray cluster address; None starts a local Ray instance
+    preload: tuple[str, ...] = ()  # modules the local workers import before their first unit
 
 
-def _run_local_pool(fn: Callable[[Any], Any], units: Sequence[Any], workers: int) -> Iterator[tuple[int, Any]]:
-    # forkserver: open3d and BLAS threads do not survive a plain fork reliably.
+def _run_local_pool(fn: Callable[[Any], Any], units: Sequence[Any], workers: int,
+                    preload: Sequence[str] = ()) -> Iterator[tuple[int, Any]]:
+    # forkserver: open3d and BLAS threads do not survive a plain fork reliably. Preloading the unit
+    # function's module in the server makes each worker start with it (and its heavy imports) loaded.
     ctx = mp.get_context("forkserver")
+    module = getattr(getattr(fn, "func", fn), "__module__", None)
+    preload = [m for m in (module, *preload) if m and m != "__main__"]
+    if preload:
+        ctx.set_forkserver_preload(preload)
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         pending: dict[Future, int] = {}
         it = iter(enumerate(units))
@@ -84,4 +91,4 @@ def map_units(fn: Callable[[Any], Any], units: Sequence[Any], cfg: EngineConfig)
         for i, u in enumerate(units):
             yield i, fn(u)
     else:
-        yield from _run_local_pool(fn, units, cfg.workers)
+        yield from _run_local_pool(fn, units, cfg.workers, cfg.preload)
