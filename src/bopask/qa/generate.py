@@ -76,22 +76,30 @@ def model_cache_dir(cfg: GenerateConfig) -> str:
     return str(Path(cfg.out) / ".cache" / "models")
 
 
-def warm_models(ds: BopDataset, units: list[Unit], cfg: GenerateConfig, progress: bool) -> int:
-    """Model-frame grasp candidates of every object the units show, computed once for the whole dataset
-    (before workers start, so that none of them repeats it); returns how many models were warmed."""
-    from tqdm import tqdm
-
+def warm_job(cfg: GenerateConfig, obj_id: int) -> int:
+    """Compute and persist one model's model-frame grasp candidates (a unit of the warm-up)."""
     from bopask.grasp.api import warm_model_grasps
+
+    warm_model_grasps(_dataset(str(cfg.root), cfg.dataset_name, model_cache_dir(cfg)).models.get(obj_id))
+    return obj_id
+
+
+def warm_models(ds: BopDataset, units: list[Unit], cfg: GenerateConfig, engine: EngineConfig) -> int:
+    """Model-frame grasp candidates of every object the units show, computed once for the whole dataset,
+    spread over the engine's workers before the units run (so no two workers repeat a model); returns how
+    many models were warmed."""
+    from tqdm import tqdm
 
     obj_ids: set[int] = set()
     for u in units:
         sc = ds.scene(cfg.split, u.scene_id, u.sensor)
         for im in u.frames:
             obj_ids.update(i.obj_id for i in sc.frame(im).instances if i.obj_id in ds.models)
-    cached = BopDataset(cfg.root, name=cfg.dataset_name, cache_dir=model_cache_dir(cfg)).models
-    for oid in tqdm(sorted(obj_ids), desc="model grasps", unit="model", file=sys.stderr, disable=not progress):
-        warm_model_grasps(cached.get(oid))
-    return len(obj_ids)
+    todo = sorted(obj_ids)
+    with tqdm(total=len(todo), desc="model grasps", unit="model", file=sys.stderr, disable=not cfg.progress) as bar:
+        for _ in map_units(partial(warm_job, cfg), todo, engine):
+            bar.update(1)
+    return len(todo)
 
 
 def _at(sensor: str | None) -> dict:
@@ -273,7 +281,7 @@ def generate(cfg: GenerateConfig) -> dict:
     engine = EngineConfig(cfg.engine, cfg.workers, cfg.address, preload=_UNIT_MODULES)
     n_todo = sum(len(u.frames) for u in todo)
     if (engine.engine == "ray" or engine.workers > 1) and len(todo) > 1 and {"grasp", "rearrangement"} & set(cfg.types):
-        warm_models(ds, todo, cfg, cfg.progress)
+        warm_models(ds, todo, cfg, engine)
     with tqdm(total=n_todo, desc="generate", unit="frame", file=sys.stderr, disable=not cfg.progress) as bar:
         for i, res in map_units(partial(unit_job, cfg), todo, engine):
             store.save(todo[i].id, res)
