@@ -9,9 +9,15 @@ def interior_point(mask: np.ndarray) -> list[float]:
     """[u, v] [px] of the mask (H, W) bool pixel farthest from its border (first in row-major order on ties)."""
     from scipy.ndimage import distance_transform_edt
 
-    d = distance_transform_edt(np.pad(mask, 1))[1:-1, 1:-1]
+    rows, cols = np.flatnonzero(mask.any(1)), np.flatnonzero(mask.any(0))
+    if len(rows) == 0:
+        return [0.0, 0.0]
+    # Exact on the mask's box padded by one background ring: any farther background lies beyond that ring.
+    r0, c0 = rows[0], cols[0]
+    crop = mask[r0:rows[-1] + 1, c0:cols[-1] + 1]
+    d = distance_transform_edt(np.pad(crop, 1))[1:-1, 1:-1]
     v, u = np.unravel_index(int(np.argmax(d)), d.shape)
-    return [float(u), float(v)]
+    return [float(u + c0), float(v + r0)]
 
 
 def mask_rle(mask: np.ndarray) -> dict:
