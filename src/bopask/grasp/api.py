@@ -387,9 +387,8 @@ __all__ = ["GraspConfig", "grasp_candidates", "colliding_objects", "colliding_ob
 
 
 def warm_model_grasps(model: ObjectModel, gripper: Gripper = FRANKA_HAND, cfg: GraspConfig | None = None) -> None:
-    """Compute (or load) a model's model-frame grasp candidates and surface samples into its cache, so that
-    every layout, instance and worker process reuses them."""
+    """Compute (or load) a model's model-frame grasp candidates (and the surface samples they come from) into
+    its cache, so that every layout, instance and worker process reuses them."""
     cfg = cfg or GraspConfig()
     obj = SceneObject(model.obj_id, 0, np.eye(4), model)
-    _surface(obj, cfg.n_collision_points, cfg.seed)
     _local_grasps(Layout("warm", [obj], []), obj, gripper, cfg)

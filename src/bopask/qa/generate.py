@@ -15,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import json
 import platform
+import shutil
 import sys
 import time
 from collections import Counter
@@ -273,6 +274,8 @@ def generate(cfg: GenerateConfig) -> dict:
     store = UnitStore(out)
     h = config_hash(cfg)
     stamp = store.dir / "config_hash.txt"
+    if cfg.overwrite:
+        shutil.rmtree(model_cache_dir(cfg), ignore_errors=True)  # start over: the model cache too
     if cfg.overwrite or (store.dir.is_dir() and (not stamp.is_file() or stamp.read_text().strip() != h)):
         store.clear()  # units of another configuration cannot be reused
     store.sweep_temporaries()

@@ -7,8 +7,10 @@ same stored results, and a killed run resumes with the units it had not finished
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -25,6 +27,25 @@ class EngineConfig:
     preload: tuple[str, ...] = ()  # modules the local workers import before their first unit
 
 
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextmanager
+def _threads_per_worker(n: int) -> Iterator[None]:
+    """Cap the native thread pools (OpenMP: Open3D; BLAS) of worker processes started meanwhile at n, so that
+    N workers on N cores do not oversubscribe them; the caller's own environment is restored after."""
+    old = {k: os.environ.get(k) for k in _THREAD_VARS}
+    os.environ.update({k: str(n) for k in _THREAD_VARS})
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 def _run_local_pool(fn: Callable[[Any], Any], units: Sequence[Any], workers: int,
                     preload: Sequence[str] = ()) -> Iterator[tuple[int, Any]]:
     # forkserver: open3d and BLAS threads do not survive a plain fork reliably. Preloading the unit
@@ -34,7 +55,8 @@ def _run_local_pool(fn: Callable[[Any], Any], units: Sequence[Any], workers: int
     preload = [m for m in (module, *preload) if m and m != "__main__"]
     if preload:
         ctx.set_forkserver_preload(preload)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+    with _threads_per_worker(max(1, (os.cpu_count() or 1) // workers)), \
+            ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         pending: dict[Future, int] = {}
         it = iter(enumerate(units))
         for i, u in it:
