@@ -100,6 +100,7 @@ def summarize(outcomes: list[ObjectOutcome]) -> dict:
     n = len(outcomes)
     rate = lambda xs: float(np.mean(xs)) if len(xs) else 0.0  # noqa: E731
     reached = [o for o in outcomes if o.reachable]
+    graspable = [o for o in outcomes if o.baseline is not None]
     return {"objects": n,
             "top1_success_rate": rate([o.top1 for o in outcomes]),
             "top5_success_rate": rate([o.top5 for o in outcomes]),
@@ -110,7 +111,12 @@ def summarize(outcomes: list[ObjectOutcome]) -> dict:
             "baseline_unreachable": sum(o.baseline_reachable is False for o in outcomes),
             "reachable_objects": len(reached),
             "top1_success_rate_reachable": rate([o.top1 for o in reached]),
-            "top5_success_rate_reachable": rate([o.top5 for o in reached])}
+            "top5_success_rate_reachable": rate([o.top5 for o in reached]),
+            # Objects with at least one antipodal candidate: the ones a parallel-jaw gripper can hold at all.
+            "graspable_objects": len(graspable),
+            "top1_success_rate_graspable": rate([o.top1 for o in graspable]),
+            "top5_success_rate_graspable": rate([o.top5 for o in graspable]),
+            "baseline_success_rate_graspable": rate([bool(o.baseline) for o in graspable])}
 
 
 @dataclass(frozen=True)
