@@ -79,25 +79,26 @@ def draw_record(rgb: np.ndarray, record: Mapping, prediction_points: np.ndarray 
     return np.asarray(im)
 
 
-def _draw_pose(d: ImageDraw.ImageDraw, target: Mapping, pen: Pen, pred: np.ndarray | None,
-               _label: bool | None, _anchors: Mapping) -> None:
-    _cuboid(d, np.asarray(target["corners_2d"], float), TRUTH_RGB, pen)
+def _shape_and_prediction(d: ImageDraw.ImageDraw, truth_px: np.ndarray, pred: np.ndarray | None, pen: Pen,
+                          shape) -> None:
+    """The truth points (N, 2) [px] drawn as `shape`; a prediction of N points as the same shape, else as dots."""
+    shape(d, truth_px, TRUTH_RGB, pen)
     if pred is not None:
-        if len(pred) == 8:
-            _cuboid(d, pred, PRED_RGB, pen)
+        if len(pred) == len(truth_px):
+            shape(d, pred, PRED_RGB, pen)
         else:
             _dots(d, pred, PRED_RGB, pen)
+
+
+def _draw_pose(d: ImageDraw.ImageDraw, target: Mapping, pen: Pen, pred: np.ndarray | None,
+               _label: bool | None, _anchors: Mapping) -> None:
+    _shape_and_prediction(d, np.asarray(target["corners_2d"], float), pred, pen, _cuboid)
 
 
 def _draw_grasp(d: ImageDraw.ImageDraw, target: Mapping, pen: Pen, pred: np.ndarray | None,
                 _label: bool | None, _anchors: Mapping) -> None:
     pts = target["points_2d"]
-    _gripper(d, np.array([pts[n] for n in GRASP_POINTS], float), TRUTH_RGB, pen)
-    if pred is not None:
-        if len(pred) == 5:
-            _gripper(d, pred, PRED_RGB, pen)
-        else:
-            _dots(d, pred, PRED_RGB, pen)
+    _shape_and_prediction(d, np.array([pts[n] for n in GRASP_POINTS], float), pred, pen, _gripper)
 
 
 def _draw_trajectory(d: ImageDraw.ImageDraw, target: Mapping, pen: Pen, pred: np.ndarray | None,
