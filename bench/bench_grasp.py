@@ -1,20 +1,25 @@
-"""Grasp sampling speed: median time per object on a 2k-point cloud and per BOP model (LM-O), and the
-vectorised pair scoring side by side with the plain-Python reference of the same scores, as a ratio."""
+"""Grasp sampling speed: median time per object on a 2k-point cloud and per BOP model (LM-O), the
+vectorised pair scoring side by side with the plain-Python reference of the same scores, and the finger
+closing side by side with the dense implementation it replaced (kept in the tests), both as ratios."""
 
 from __future__ import annotations
 
 import statistics
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from bopask.grasp.antipodal import pair_scores
+from bopask.grasp.antipodal import antipodal_pairs, fibonacci_hemisphere, pair_scores
+from bopask.grasp.closing import close_fingers
+from bopask.grasp.frames import frames_around_axes
 from bopask.grasp.gripper import FRANKA_HAND
 from bopask.grasp.reference import pair_scores_reference
 from bopask.grasp.sampler import SamplerParams, sample_grasps
 
 LMO = Path(__file__).resolve().parents[2] / "shared" / "data" / "lmo"
+TESTS = Path(__file__).resolve().parents[1] / "tests"
 
 
 def _can_cloud(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -56,6 +61,20 @@ def main() -> None:
     # Per-axis scoring of the whole sampler, vectorised vs. plain Python, extrapolated from one axis.
     print(f"all {params.n_axes} axes' scoring: numpy {params.n_axes * t_np:.3f} s, plain Python "
           f"{params.n_axes * t_py:.2f} s (ratio {t_py / t_np:.0f}x)")
+    # Finger closing on the sampler's frames for the cloud, sparse patches vs. the dense reference.
+    sys.path.insert(0, str(TESTS))
+    from test_grasp_closing_fast import close_fingers_reference
+
+    pairs, _, _ = antipodal_pairs(p, n, fibonacci_hemisphere(params.n_axes), FRANKA_HAND.min_width_m,
+                                  FRANKA_HAND.max_width_m - 2 * params.min_clearance_m, np.random.default_rng(1),
+                                  params.normal_dot_min, params.max_side, params.pairs_per_axis)
+    T, pair = frames_around_axes(pairs, params.n_approaches)
+    close_args = (T, FRANKA_HAND.opening_m(np.linalg.norm(pairs[:, 1] - pairs[:, 0], axis=1)[pair]), p, n,
+                  FRANKA_HAND, params.min_depth_m, params.max_depth_m)
+    t_new = _timed(lambda: close_fingers(*close_args), 5)
+    t_ref = _timed(lambda: close_fingers_reference(*close_args), 5)
+    print(f"close_fingers {len(T)} frames x {len(p)} points: sparse patches {1e3 * t_new:.0f} ms, dense reference "
+          f"{1e3 * t_ref:.0f} ms, ratio {t_ref / t_new:.1f}x")
     t_cloud = _timed(lambda: sample_grasps(p, n, FRANKA_HAND, params, np.random.default_rng(1)), 3)
     print(f"full sampler on a 2k-point cloud (pairs, frames, closing, force closure): median {t_cloud:.2f} s/object")
     if (LMO / "models" / "models_info.json").is_file():

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import multiprocessing as mp
+import os
+import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
-from bopask.scale.engine import EngineConfig, map_units
+from bopask.scale.engine import EngineConfig, map_units, open_engine
 from bopask.scale.store import UnitStore
 
 
@@ -41,3 +45,49 @@ def test_store_roundtrip_and_sweep(tmp_path: Path) -> None:
     (st.dir / "junk.json.tmp123").write_text("half")
     assert st.sweep_temporaries() == 1
     assert st.done(["a/b/c", "z"]) == ["a/b/c"]
+
+
+def _pid(_: int) -> int:
+    time.sleep(0.05)  # long enough that both workers take units
+    return os.getpid()
+
+
+def test_one_pool_serves_every_map_of_an_open_engine() -> None:
+    with open_engine(EngineConfig("local", 2)) as run:
+        first = {r for _, r in run(_pid, range(6))}
+        second = {r for _, r in run(_pid, range(6))}
+    assert os.getpid() not in first and len(first) == 2
+    assert second == first  # the same two processes: the pool started once
+
+
+def _cached_in_child(models_dir: str, cache_dir: str, log: str, go) -> None:
+    from bopask.grasp.api import _model_cached
+    from bopask.io.models import ModelSet
+
+    def compute() -> tuple[np.ndarray]:
+        with open(log, "a") as f:
+            f.write(f"{os.getpid()}\n")
+        time.sleep(0.3)  # the other process asks meanwhile
+        return (np.arange(5.0),)
+
+    go.wait()
+    (val,) = _model_cached(SimpleNamespace(model=ModelSet(Path(models_dir), Path(cache_dir)).get(1)), ("k",), compute)
+    assert val.tolist() == [0, 1, 2, 3, 4]
+
+
+def test_workers_needing_one_model_compute_it_once(synth_root: Path, tmp_path: Path) -> None:
+    """Two processes asking for the same model's cached arrays at once: one computes, the other waits and
+    reads them (the file lock around the model cache)."""
+    ctx = mp.get_context("fork")
+    go = ctx.Event()
+    log = tmp_path / "computed.txt"
+    procs = [ctx.Process(target=_cached_in_child, args=(str(synth_root / "models"), str(tmp_path / "cache"), str(log), go))
+             for _ in range(2)]
+    for p in procs:
+        p.start()
+    go.set()
+    for p in procs:
+        p.join(30)
+    assert [p.exitcode for p in procs] == [0, 0]
+    assert len(log.read_text().split()) == 1
+    assert len(list((tmp_path / "cache").glob("obj_000001_*.npz"))) == 1

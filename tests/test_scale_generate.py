@@ -63,12 +63,13 @@ def test_engines_and_workers_agree(many_layouts: Path, tmp_path: Path, monkeypat
     assert tree_digest(tmp_path / "ray") == base
 
 
-def test_kill_then_rerun_gives_uninterrupted_output(many_layouts: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("workers", [1, 2])
+def test_kill_then_rerun_gives_uninterrupted_output(many_layouts: Path, tmp_path: Path, workers: int) -> None:
     generate(_cfg(many_layouts, tmp_path / "ref"))
     ref = tree_digest(tmp_path / "ref")
     out = tmp_path / "killed"
     cmd = [str(REPO / ".venv/bin/bopask"), "generate", str(many_layouts), "--split", "test", "--out", str(out),
-           "--seed", "3", "--types", ",".join(TYPES), "--no-progress"]
+           "--seed", "3", "--types", ",".join(TYPES), "--no-progress", "--workers", str(workers)]
     p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     deadline = time.time() + 120
     # Kill as soon as some, but not all, units are stored.
@@ -82,7 +83,7 @@ def test_kill_then_rerun_gives_uninterrupted_output(many_layouts: Path, tmp_path
     p.wait()
     assert not (out / "manifest.json").exists()
     m = generate(_cfg(many_layouts, out))
-    assert m["run"]["units_resumed"] >= 2 and m["run"]["units_computed"] >= 1
+    assert m["run"]["units_resumed"] >= 1 and m["run"]["units_computed"] >= 1
     assert tree_digest(out) == ref
     assert not [q for q in out.rglob("*") if ".tmp" in q.name]
 

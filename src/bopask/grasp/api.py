@@ -25,7 +25,7 @@ from bopask.grasp.sampler import GraspSet, SamplerParams, edge_flags, sample_gra
 from bopask.grasp.single_view import complete_object
 from bopask.grasp.types import Grasp
 from bopask.io.models import ObjectModel
-from bopask.scale.store import atomic_write_bytes
+from bopask.scale.store import atomic_write_bytes, file_lock
 from bopask.scene import Layout, SceneObject
 
 OWN_POINTS_M = 0.005  # scene-cloud points this close to the grasped object's own points are that object
@@ -66,16 +66,18 @@ def _model_cached(obj: SceneObject, key: tuple, compute: Callable[[], tuple[np.n
     m = obj.model
     if key in m._cache:
         return m._cache[key]
-    path = None
-    if m.cache_dir is not None:
-        h = hashlib.sha1(repr(key).encode() + m.vertices_m.tobytes() + m.faces.tobytes()).hexdigest()[:24]
-        path = m.cache_dir / f"obj_{m.obj_id:06d}_{h}.npz"
+    if m.cache_dir is None:
+        m._cache[key] = tuple(compute())
+        return m._cache[key]
+    h = hashlib.sha1(repr(key).encode() + m.vertices_m.tobytes() + m.faces.tobytes()).hexdigest()[:24]
+    path = m.cache_dir / f"obj_{m.obj_id:06d}_{h}.npz"
+    # Locked: a worker needing a model another is computing waits for it instead of computing it again.
+    with file_lock(path.with_suffix(".lock")):
         if path.is_file():
             with np.load(path) as z:
                 m._cache[key] = tuple(z[f"a{i}"] for i in range(len(z.files)))
             return m._cache[key]
-    val = tuple(compute())
-    if path is not None:
+        val = tuple(compute())
         buf = io.BytesIO()
         np.savez(buf, **{f"a{i}": a for i, a in enumerate(val)})
         atomic_write_bytes(path, buf.getvalue())

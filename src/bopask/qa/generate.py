@@ -28,7 +28,7 @@ from bopask.errors import FrameSkipped, InputError
 from bopask.io.bop import BopDataset, with_sensor
 from bopask.qa.config import GenerateConfig
 from bopask.qa.records import dataset_name, image_relpath, layout_records
-from bopask.scale.engine import EngineConfig, map_units
+from bopask.scale.engine import EngineConfig, open_engine
 from bopask.scale.store import UnitStore, atomic_copy, atomic_write_text
 from bopask.score.formats import QA_TYPES
 
@@ -85,22 +85,26 @@ def warm_job(cfg: GenerateConfig, obj_id: int) -> int:
     return obj_id
 
 
-def warm_models(ds: BopDataset, units: list[Unit], cfg: GenerateConfig, engine: EngineConfig) -> int:
-    """Model-frame grasp candidates of every object the units show, computed once for the whole dataset,
-    spread over the engine's workers before the units run (so no two workers repeat a model); returns how
-    many models were warmed."""
-    from tqdm import tqdm
+def _objects_shown(ds: BopDataset, cfg: GenerateConfig, unit: Unit) -> list[int]:
+    """obj_id of every modelled instance in the unit's frames (with repeats: one per instance and frame)."""
+    sc = ds.scene(cfg.split, unit.scene_id, unit.sensor)
+    return [i.obj_id for im in unit.frames for i in sc.frame(im).instances if i.obj_id in ds.models]
 
-    obj_ids: set[int] = set()
-    for u in units:
-        sc = ds.scene(cfg.split, u.scene_id, u.sensor)
-        for im in u.frames:
-            obj_ids.update(i.obj_id for i in sc.frame(im).instances if i.obj_id in ds.models)
-    todo = sorted(obj_ids)
-    with tqdm(total=len(todo), desc="model grasps", unit="model", file=sys.stderr, disable=not cfg.progress) as bar:
-        for _ in map_units(partial(warm_job, cfg), todo, engine):
-            bar.update(1)
-    return len(todo)
+
+def run_job(cfg: GenerateConfig, job: int | Unit) -> dict | int:
+    """A job of a run: a model to warm (its obj_id) or a unit."""
+    return warm_job(cfg, job) if isinstance(job, int) else unit_job(cfg, job)
+
+
+def parallel_jobs(ds: BopDataset, cfg: GenerateConfig, units: list[Unit]) -> list[int | Unit]:
+    """The jobs of a parallel run, in the order to hand them out: the models whose grasp candidates the units
+    need (once for the whole dataset, in the order the units first need them), then the units, most object
+    instances first so that the last to finish are small and the workers end together. A unit needing a
+    model a worker is still computing waits for it (`_model_cached`); the output does not depend on order."""
+    shown = {u: _objects_shown(ds, cfg, u) for u in units}
+    units = sorted(units, key=lambda u: -len(shown[u]))
+    warm = {o: None for u in units for o in shown[u]} if {"grasp", "rearrangement"} & set(cfg.types) else {}
+    return [*warm, *units]
 
 
 def _at(sensor: str | None) -> dict:
@@ -259,7 +263,8 @@ def generate(cfg: GenerateConfig) -> dict:
     t0 = time.perf_counter()
     if Path(cfg.out).exists() and not Path(cfg.out).is_dir():
         raise InputError("output exists and is not a folder", cfg.out)
-    ds = BopDataset(cfg.root, name=cfg.dataset_name)
+    _dataset.cache_clear()  # read the tree as it is now; forked workers inherit what this run parses
+    ds = _dataset(str(cfg.root), cfg.dataset_name, model_cache_dir(cfg))
     if not ds.has_models:
         raise InputError("no models/models_info.json: generate needs the object models", ds.root / "models")
     _ = ds.models  # a malformed models_info.json is bad input for the whole dataset
@@ -283,12 +288,14 @@ def generate(cfg: GenerateConfig) -> dict:
     todo = [u for u in units if not store.is_done(u.id)]
     engine = EngineConfig(cfg.engine, cfg.workers, cfg.address, preload=_UNIT_MODULES)
     n_todo = sum(len(u.frames) for u in todo)
-    if (engine.engine == "ray" or engine.workers > 1) and len(todo) > 1 and {"grasp", "rearrangement"} & set(cfg.types):
-        warm_models(ds, todo, cfg, engine)
-    with tqdm(total=n_todo, desc="generate", unit="frame", file=sys.stderr, disable=not cfg.progress) as bar:
-        for i, res in map_units(partial(unit_job, cfg), todo, engine):
-            store.save(todo[i].id, res)
-            bar.update(len(todo[i].frames))
+    parallel = (engine.engine == "ray" or engine.workers > 1) and len(todo) > 1
+    jobs: list[int | Unit] = parallel_jobs(ds, cfg, todo) if parallel else list(todo)
+    with open_engine(engine) as run, \
+            tqdm(total=n_todo, desc="generate", unit="frame", file=sys.stderr, disable=not cfg.progress) as bar:
+        for i, res in run(partial(run_job, cfg), jobs):
+            if isinstance(u := jobs[i], Unit):
+                store.save(u.id, res)
+                bar.update(len(u.frames))
     summary = assemble(out, [store.load(u.id) for u in units], cfg.link_images)
     skipped += summary["skipped_frames"]
     elapsed = time.perf_counter() - t0

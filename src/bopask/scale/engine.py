@@ -1,18 +1,20 @@
 """Engines that map a pure unit function over work units: in-process, a local process pool, or Ray.
 
 Results are stored per unit as they arrive (`UnitStore`), so every engine and worker count gives the
-same stored results, and a killed run resumes with the units it had not finished.
+same stored results, and a killed run resumes with the units it had not finished. An engine is opened
+once (`open_engine`) for every map of a run, so the pool starts (or Ray initialises) once.
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import sys
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from contextlib import contextmanager
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, Protocol
 
 Engine = Literal["local", "ray"]
 
@@ -27,12 +29,18 @@ class EngineConfig:
     preload: tuple[str, ...] = ()  # modules the local workers import before their first unit
 
 
+class Mapper(Protocol):
+    """An open engine: `map(fn, units)` yields (unit index, fn(unit)) as units complete."""
+
+    def __call__(self, fn: Callable[[Any], Any], units: Sequence[Any]) -> Iterator[tuple[int, Any]]: ...
+
+
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 @contextmanager
 def _threads_per_worker(n: int) -> Iterator[None]:
-    """Cap the native thread pools (OpenMP: Open3D; BLAS) of worker processes started meanwhile at n, so that
+    """Cap the native thread pools (OpenMP, BLAS) of worker processes started meanwhile at n, so that
     N workers on N cores do not oversubscribe them; the caller's own environment is restored after."""
     old = {k: os.environ.get(k) for k in _THREAD_VARS}
     os.environ.update({k: str(n) for k in _THREAD_VARS})
@@ -46,38 +54,73 @@ def _threads_per_worker(n: int) -> Iterator[None]:
                 os.environ[k] = v
 
 
-def _run_local_pool(fn: Callable[[Any], Any], units: Sequence[Any], workers: int,
-                    preload: Sequence[str] = ()) -> Iterator[tuple[int, Any]]:
-    # forkserver: open3d and BLAS threads do not survive a plain fork reliably. Preloading the unit
-    # function's module in the server makes each worker start with it (and its heavy imports) loaded.
+def _in_process(fn: Callable[[Any], Any], units: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+    for i, u in enumerate(units):
+        yield i, fn(u)
+
+
+def _pool_context(preload: Sequence[str]) -> mp.context.BaseContext:
+    """fork on Linux: a worker starts in milliseconds with this process's imports and parsed data (Open3D's
+    TBB and OpenBLAS are fork-safe there). Elsewhere forkserver, its server preloading the unit modules."""
+    if sys.platform.startswith("linux"):
+        return mp.get_context("fork")
     ctx = mp.get_context("forkserver")
-    module = getattr(getattr(fn, "func", fn), "__module__", None)
-    preload = [m for m in (module, *preload) if m and m != "__main__"]
     if preload:
-        ctx.set_forkserver_preload(preload)
-    with _threads_per_worker(max(1, (os.cpu_count() or 1) // workers)), \
-            ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        ctx.set_forkserver_preload(list(preload))
+    return ctx
+
+
+def _limit_blas_threads(n: int) -> None:
+    """Worker initializer: BLAS already loaded by a forked parent ignores the environment, so cap it live."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(n)
+
+
+def _pool_map(pool: Executor, workers: int) -> Mapper:
+    def run(fn: Callable[[Any], Any], units: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        if len(units) <= 1:
+            yield from _in_process(fn, units)
+            return
         pending: dict[Future, int] = {}
         it = iter(enumerate(units))
+        # Two units in flight per worker: none waits for the parent to hand out the next.
         for i, u in it:
             pending[pool.submit(fn, u)] = i
             if len(pending) >= 2 * workers:
                 break
         while pending:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for f in done:
+            for f in sorted(done, key=pending.__getitem__):
                 i = pending.pop(f)
                 yield i, f.result()
                 nxt = next(it, None)
                 if nxt is not None:
                     pending[pool.submit(fn, nxt[1])] = nxt[0]
+    return run
 
 
 def _apply(fn: Callable[[Any], Any], unit: Any) -> Any:
     return fn(unit)
 
 
-def _run_ray(fn: Callable[[Any], Any], units: Sequence[Any], workers: int, address: str | None) -> Iterator[tuple[int, Any]]:
+def _ray_map(ray: Any) -> Mapper:
+    # ray.remote takes plain functions only; a functools.partial travels as an argument.
+    remote = ray.remote(_apply)
+
+    def run(fn: Callable[[Any], Any], units: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        fn_ref = ray.put(fn)
+        refs = {remote.remote(fn_ref, u): i for i, u in enumerate(units)}
+        pending = list(refs)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            for r in ready:
+                yield refs[r], ray.get(r)
+    return run
+
+
+@contextmanager
+def _open_ray(workers: int, address: str | None) -> Iterator[Mapper]:
     import ray
 
     started = False
@@ -89,28 +132,49 @@ def _run_ray(fn: Callable[[Any], Any], units: Sequence[Any], workers: int, addre
             ray.init(num_cpus=max(1, workers), **kw)
         started = True
     try:
-        # ray.remote takes plain functions only; a functools.partial travels as an argument.
-        remote = ray.remote(_apply)
-        fn_ref = ray.put(fn)
-        refs = {remote.remote(fn_ref, u): i for i, u in enumerate(units)}
-        pending = list(refs)
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
-            for r in ready:
-                yield refs[r], ray.get(r)
+        yield _ray_map(ray)
     finally:
         if started:
             ray.shutdown()
+
+
+class _LazyPool:
+    """A local process pool started at the first map of more than one unit (none for a resumed run)."""
+
+    def __init__(self, cfg: EngineConfig, stack: ExitStack) -> None:
+        self.cfg, self.stack, self.run = cfg, stack, None
+
+    def __call__(self, fn: Callable[[Any], Any], units: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        if len(units) <= 1:
+            return _in_process(fn, units)
+        if self.run is None:
+            module = getattr(getattr(fn, "func", fn), "__module__", None)
+            preload = [m for m in (module, *self.cfg.preload) if m and m != "__main__"]
+            n_threads = max(1, (os.cpu_count() or 1) // self.cfg.workers)
+            self.stack.enter_context(_threads_per_worker(n_threads))
+            pool = self.stack.enter_context(ProcessPoolExecutor(
+                max_workers=self.cfg.workers, mp_context=_pool_context(preload),
+                initializer=_limit_blas_threads, initargs=(n_threads,)))
+            self.run = _pool_map(pool, self.cfg.workers)
+        return self.run(fn, units)
+
+
+@contextmanager
+def open_engine(cfg: EngineConfig) -> Iterator[Mapper]:
+    """The engine of `cfg`, open for any number of maps; closed (pool joined, Ray shut down) on exit."""
+    if cfg.engine == "ray":
+        with _open_ray(cfg.workers, cfg.address) as run:
+            yield run
+    elif cfg.workers <= 1:
+        yield _in_process
+    else:
+        with ExitStack() as stack:
+            yield _LazyPool(cfg, stack)
 
 
 def map_units(fn: Callable[[Any], Any], units: Sequence[Any], cfg: EngineConfig) -> Iterator[tuple[int, Any]]:
     """Yield (unit index, fn(unit)) as units complete, in completion order. `fn` must be picklable."""
     if not units:
         return
-    if cfg.engine == "ray":
-        yield from _run_ray(fn, units, cfg.workers, cfg.address)
-    elif cfg.workers <= 1 or len(units) == 1:
-        for i, u in enumerate(units):
-            yield i, fn(u)
-    else:
-        yield from _run_local_pool(fn, units, cfg.workers, cfg.preload)
+    with open_engine(cfg) as run:
+        yield from run(fn, units)

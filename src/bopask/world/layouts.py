@@ -51,18 +51,56 @@ def _key_points(info: ModelInfo) -> tuple[np.ndarray, list[np.ndarray]]:
     return box_corners(info.bbox_min_m, info.bbox_size_m), [np.eye(4), *info.symmetries_discrete]
 
 
-def _deviation(T_a: np.ndarray, T_b: np.ndarray, info: ModelInfo) -> tuple[float, np.ndarray, np.ndarray]:
-    """Max key-point distance [m] between two poses of one model, minimised over its symmetries, with the
-    matched key points (P, 3) of each pose."""
-    pts, syms = _key_points(info)
-    pb = transform_points(T_b, pts)
-    best = None
-    for S in syms:
-        pa = transform_points(T_a @ S, pts)
-        dev = float(np.max(np.linalg.norm(pa - pb, axis=1)))
-        if best is None or dev < best[0]:
-            best = (dev, pa, pb)
-    return best
+def _posed(points: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """Points (Q, P, 3) of Q models (or (P, 3), shared) moved by their poses T (Q, 4, 4); returns (Q, P, 3)."""
+    return points @ T[:, :3, :3].transpose(0, 2, 1) + T[:, None, :3, 3]
+
+
+@dataclass(frozen=True)
+class _KeyTable:
+    """Key points of the models seen by one grouping run, padded to common sizes so any objects' key points
+    stack into one array."""
+
+    row: dict[int, int]  # obj_id → row of the arrays
+    points: np.ndarray  # (M, P, 3) model-frame key points [m]; short sets repeat their last point
+    sym_points: np.ndarray  # (M, S, P, 3) the key points moved by each symmetry to try (S index 0: identity)
+    sym_valid: np.ndarray  # (M, S) bool, False on padding symmetries
+    point_valid: np.ndarray  # (M, P) bool, False on padding points
+
+
+def _key_table(models: ModelSet, obj_ids: set[int]) -> _KeyTable:
+    """The padded key points and symmetry-moved key points of the models `obj_ids`, computed once."""
+    ids = sorted(obj_ids)
+    kps = [_key_points(models.info[o]) for o in ids]
+    n_p = max((len(p) for p, _ in kps), default=1)
+    n_s = max((len(s) for _, s in kps), default=1)
+    points = np.zeros((len(ids), n_p, 3))
+    sym_points = np.zeros((len(ids), n_s, n_p, 3))
+    sym_valid = np.zeros((len(ids), n_s), bool)
+    for m, (pts, syms) in enumerate(kps):
+        # A repeated point leaves every max distance unchanged.
+        points[m] = pts[np.minimum(np.arange(n_p), len(pts) - 1)]
+        sym_points[m, :len(syms)] = _posed(points[m], np.stack(syms))
+        sym_valid[m, :len(syms)] = True
+    point_valid = np.arange(n_p) < np.array([len(p) for p, _ in kps], int).reshape(-1, 1)
+    return _KeyTable({o: m for m, o in enumerate(ids)}, points, sym_points, sym_valid, point_valid)
+
+
+def _deviations(T_ref_from_inst: np.ndarray, T_ref_from_obj: np.ndarray, rows: np.ndarray, keys: _KeyTable
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Max key-point distance [m] between Q pairs of poses of one model each, minimised over its symmetries.
+
+    T_ref_from_inst (A, Q, 4, 4): the instance poses under A registrations; T_ref_from_obj (Q, 4, 4): the
+    layout's poses; rows (Q,): the pair's model row in `keys`. Returns the deviations (A, Q) and the
+    index (A, Q) of the symmetry achieving each.
+    """
+    R_t = T_ref_from_inst[:, :, None, :3, :3].transpose(0, 1, 2, 4, 3)  # (A, Q, 1, 3, 3)
+    pa = keys.sym_points[rows] @ R_t + T_ref_from_inst[:, :, None, None, :3, 3]  # (A, Q, S, P, 3)
+    diff = pa - _posed(keys.points[rows], T_ref_from_obj)[:, None]
+    sq = np.einsum("...i,...i->...", diff, diff).max(-1)  # (A, Q, S); sqrt is monotone, so taken after max
+    # Compared as distances, not squares: the loop's ties between symmetries, exactly.
+    dev = np.sqrt(np.where(keys.sym_valid[rows], sq, np.inf))
+    return dev.min(-1), dev.argmin(-1)
 
 
 def _kabsch(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
@@ -83,44 +121,89 @@ class _Group:
     max_dev_m: float = 0.0
 
 
-def _register(g: _Group, insts: list, models: ModelSet, cfg: LayoutConfig
-              ) -> tuple[np.ndarray, dict[int, int], float] | None:
-    """T_ref_from_cam, {layout object index: gt_idx} and max deviation when the frame fits the layout."""
+def _poses(Ts: list[np.ndarray]) -> np.ndarray:
+    """Stack 4x4 transforms into (N, 4, 4), also for N = 0."""
+    return np.array(Ts, float).reshape(-1, 4, 4)
+
+
+def _register(g: _Group, obj_ids: np.ndarray, gt_idx: list[int], T_cam_from_inst: np.ndarray, keys: _KeyTable,
+              cfg: LayoutConfig) -> tuple[np.ndarray, dict[int, int], float] | None:
+    """T_ref_from_cam, {layout object index: gt_idx} and max deviation [m] when the frame fits the layout.
+
+    The frame's N instances: obj_ids (N,), gt_idx (N), T_cam_from_inst (N, 4, 4) [m]. Each instance paired
+    with a layout object of its model is an anchor registration; under each, the instances take in turn
+    the free layout object of their model that deviates least, and the anchor holds when all agree.
+    """
+    g_ids = np.array([o[0] for o in g.objects], int)
+    same = obj_ids[:, None] == g_ids[None, :]  # (N, J)
+    aj, ai = np.nonzero(same.T)  # anchors, layout-object-major as the layout lists them
+    if not len(aj):
+        return None
+    T_ref_from_obj = _poses([o[2] for o in g.objects])
+    pi, pj = np.nonzero(same)  # (instance, layout object) pairs of one model, instance-major
+    H = T_ref_from_obj[aj] @ invert_T(T_cam_from_inst[ai])  # (A, 4, 4) T_ref_from_cam of each anchor
+    rows = np.array([keys.row[o] for o in g_ids[pj]], int)
+    dev, sym = _deviations(H[:, None] @ T_cam_from_inst[pi], T_ref_from_obj[pj], rows, keys)
+    cands: dict[int, list[tuple[int, int]]] = {}  # per instance: its (pair, layout object), j ascending
+    for q, (i, j) in enumerate(zip(pi.tolist(), pj.tolist(), strict=True)):
+        cands.setdefault(i, []).append((q, j))
+    need = min(cfg.min_common, len(g.objects), len(gt_idx))
     best = None
-    for oid, _, T_ro in g.objects:
-        for inst in insts:
-            if inst.obj_id != oid:
-                continue
-            H = T_ro @ invert_T(inst.T_cam_from_model)
-            match, used, src, dst, devs = {}, set(), [], [], []
-            n_common = 0
-            for inst2 in insts:
-                cands = [j for j, o in enumerate(g.objects) if o[0] == inst2.obj_id and j not in used]
-                if not cands:
-                    continue
-                n_common += 1
-                scored = [(_deviation(H @ inst2.T_cam_from_model, g.objects[j][2], models.info[inst2.obj_id]), j)
-                          for j in cands]
-                (dev, pa, pb), j = min(scored, key=lambda s: s[0][0])
-                if dev <= cfg.tol_m:
-                    match[j] = inst2.gt_idx
-                    used.add(j)
-                    src.append(transform_points(invert_T(H), pa))
-                    dst.append(pb)
-                    devs.append(dev)
-            # Every shared object must agree, else something moved.
-            if len(match) < n_common or len(match) < min(cfg.min_common, len(g.objects), len(insts)):
-                continue
-            if best is None or len(match) > len(best[1]) or (len(match) == len(best[1]) and max(devs) < best[2]):
-                best = (_kabsch(np.concatenate(src), np.concatenate(dst)), match, max(devs))
-    return best
+    for a, d in enumerate(dev.tolist()):
+        pairs, n_common = _assign(d, list(cands.values()), cfg.tol_m)
+        # Every shared object must agree, else something moved.
+        if len(pairs) < n_common or len(pairs) < need:
+            continue
+        worst = max(d[q] for q in pairs)
+        if best is None or len(pairs) > len(best[1]) or (len(pairs) == len(best[1]) and worst < best[2]):
+            best = (a, pairs, worst)
+    if best is None:
+        return None
+    a, pairs, worst = best
+    r, valid = rows[pairs], keys.point_valid[rows[pairs]]
+    # Matched key points pair after pair, the instance's (symmetry-moved) ones registered by the anchor and
+    # taken back to the camera: the loop's exact Kabsch input (a near-degenerate one amplifies any rounding).
+    pa = _posed(keys.sym_points[r, sym[a, pairs]], H[a] @ T_cam_from_inst[pi[pairs]])[valid]
+    src = transform_points(invert_T(H[a]), pa)
+    dst = _posed(keys.points[r], T_ref_from_obj[pj[pairs]])[valid]
+    match = {int(pj[q]): gt_idx[pi[q]] for q in pairs}
+    return _kabsch(src, dst), match, worst
+
+
+def _assign(dev: list[float], cands: list[list[tuple[int, int]]], tol_m: float) -> tuple[list[int], int]:
+    """Greedy matching under one registration: each instance in turn takes the free candidate that deviates
+    least (the first on ties) and keeps it when within tol_m [m].
+
+    dev: deviation [m] per (instance, layout object) pair; cands: per instance, its (pair, layout object).
+    Returns the kept pairs in instance order and how many instances had a free candidate.
+    """
+    used: set[int] = set()
+    pairs, n_common = [], 0
+    for cs in cands:
+        pick = None
+        for c in cs:
+            if c[1] not in used and (pick is None or dev[c[0]] < dev[pick[0]]):
+                pick = c
+        if pick is None:
+            continue
+        n_common += 1
+        if dev[pick[0]] <= tol_m:
+            used.add(pick[1])
+            pairs.append(pick[0])
+    return pairs, n_common
 
 
 def _group_frames(frames: list[Frame], models: ModelSet, cfg: LayoutConfig) -> list[_Group]:
+    """Frames grouped into static layouts, in frame order: each joins the best-registering layout or starts one."""
+    modelled = {o: has_model(models, o) for o in {i.obj_id for fr in frames for i in fr.instances}}
+    keys = _key_table(models, {o for o, ok in modelled.items() if ok})
     groups: list[_Group] = []
     for fr in frames:
-        insts = [i for i in fr.instances if has_model(models, i.obj_id)]
-        fits = [(g, r) for g in groups if (r := _register(g, insts, models, cfg)) is not None]
+        insts = [i for i in fr.instances if modelled[i.obj_id]]
+        obj_ids = np.array([i.obj_id for i in insts], int)
+        gt_idx = [i.gt_idx for i in insts]
+        T_ci = _poses([i.T_cam_from_model for i in insts])
+        fits = [(g, r) for g in groups if (r := _register(g, obj_ids, gt_idx, T_ci, keys, cfg)) is not None]
         if fits:
             g, (T_rc, match, dev) = max(fits, key=lambda x: (len(x[1][1]), -x[1][2]))
             matched_gt = set(match.values())
