@@ -256,6 +256,11 @@ class Scene:
                 return p
         return None
 
+    def gt_obj_ids(self, im_id: int) -> list[int]:
+        """obj_id of each GT instance of frame `im_id`, read from scene_gt alone (no checks, no image opened:
+        for frames `frame` has already accepted)."""
+        return [int(g["obj_id"]) for g in self._gt_raw.get(str(im_id), [])]
+
     def frame(self, im_id: int) -> Frame:
         """Frame `im_id` with camera, instances, and the paths of its images."""
         cam_path = self._json_path("scene_camera")

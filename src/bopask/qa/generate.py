@@ -88,7 +88,7 @@ def warm_job(cfg: GenerateConfig, obj_id: int) -> int:
 def _objects_shown(ds: BopDataset, cfg: GenerateConfig, unit: Unit) -> list[int]:
     """obj_id of every modelled instance in the unit's frames (with repeats: one per instance and frame)."""
     sc = ds.scene(cfg.split, unit.scene_id, unit.sensor)
-    return [i.obj_id for im in unit.frames for i in sc.frame(im).instances if i.obj_id in ds.models]
+    return [o for im in unit.frames for o in sc.gt_obj_ids(im) if o in ds.models]
 
 
 def run_job(cfg: GenerateConfig, job: int | Unit) -> dict | int:
@@ -223,27 +223,28 @@ def assemble(out: Path, results: list[dict], link_images: bool) -> dict:
     recs, notes, layouts, images, skipped = [], [], [], {}, []
     for res in results:
         side = res["side"]
-        # split("\n"), not splitlines(): records keep non-ASCII text, and U+2028 inside a string is no line end
-        recs += [json.loads(line) for line in res["records"].split("\n") if line]
+        # split("\n"), not splitlines(): records keep non-ASCII text, and U+2028 inside a string is no line end;
+        # each line is kept as written (`_dump_line`), parsed only for its sort key
+        recs += [(json.loads(line), line) for line in res["records"].split("\n") if line]
         notes += side["notes"]
         images |= side["images"]
         layouts += side["layouts"]
         skipped += side["skipped"]
-    recs.sort(key=lambda r: (r["scene_id"], r.get("sensor", ""), r["im_id"], QA_TYPES.index(r["type"]),
-                             int(r["id"].rsplit("/", 1)[1])))
-    for rel in sorted({r["image"] for r in recs}):
+    recs.sort(key=lambda rl: (rl[0]["scene_id"], rl[0].get("sensor", ""), rl[0]["im_id"],
+                              QA_TYPES.index(rl[0]["type"]), int(rl[0]["id"].rsplit("/", 1)[1])))
+    for rel in sorted({r["image"] for r, _ in recs}):
         atomic_copy(Path(images[rel]), out / rel, link=link_images)
     qa = out / "qa"
     qa.mkdir(parents=True, exist_ok=True)
-    counts = Counter(r["type"] for r in recs)
+    counts = Counter(r["type"] for r, _ in recs)
     for t in QA_TYPES:
-        atomic_write_text(qa / f"{t}.jsonl", "".join(_dump_line(r) for r in recs if r["type"] == t))
+        atomic_write_text(qa / f"{t}.jsonl", "".join(line + "\n" for r, line in recs if r["type"] == t))
     grouped: dict[tuple[str, str, str], list] = {}
     for n in notes:
         grouped.setdefault((n["type"], n["reason"], n.get("sensor", "")), []).append([n["scene_id"], n["im_id"]])
     skipped_q = [{"type": t, "reason": r, **_at(s), "count": len(fr), "frames": sorted(fr)}
                  for (t, r, s), fr in sorted(grouped.items())]
-    with_q = {(r["scene_id"], r.get("sensor", ""), r["im_id"]) for r in recs}
+    with_q = {(r["scene_id"], r.get("sensor", ""), r["im_id"]) for r, _ in recs}
     return {"counts": {t: counts.get(t, 0) for t in QA_TYPES}, "records": len(recs), "layouts": layouts,
             "frames_with_questions": len(with_q), "skipped_questions": skipped_q, "skipped_frames": skipped}
 
