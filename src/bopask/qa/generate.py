@@ -291,12 +291,13 @@ def generate(cfg: GenerateConfig) -> dict:
     n_todo = sum(len(u.frames) for u in todo)
     parallel = (engine.engine == "ray" or engine.workers > 1) and len(todo) > 1
     jobs: list[int | Unit] = parallel_jobs(ds, cfg, todo) if parallel else list(todo)
-    with open_engine(engine) as run, \
-            tqdm(total=n_todo, desc="generate", unit="frame", file=sys.stderr, disable=not cfg.progress) as bar:
-        for i, res in run(partial(run_job, cfg), jobs):
-            if isinstance(u := jobs[i], Unit):
-                store.save(u.id, res)
-                bar.update(len(u.frames))
+    with open_engine(engine) as run:
+        results = run(partial(run_job, cfg), jobs)  # workers start here, before the progress bar's thread
+        with tqdm(total=n_todo, desc="generate", unit="frame", file=sys.stderr, disable=not cfg.progress) as bar:
+            for i, res in results:
+                if isinstance(u := jobs[i], Unit):
+                    store.save(u.id, res)
+                    bar.update(len(u.frames))
     summary = assemble(out, [store.load(u.id) for u in units], cfg.link_images)
     skipped += summary["skipped_frames"]
     elapsed = time.perf_counter() - t0

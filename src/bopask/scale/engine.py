@@ -80,24 +80,30 @@ def _limit_blas_threads(n: int) -> None:
 def _pool_map(pool: Executor, workers: int) -> Mapper:
     def run(fn: Callable[[Any], Any], units: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         if len(units) <= 1:
-            yield from _in_process(fn, units)
-            return
+            return _in_process(fn, units)
         pending: dict[Future, int] = {}
         it = iter(enumerate(units))
-        # Two units in flight per worker: none waits for the parent to hand out the next.
+        # Submitted now (a fork pool starts its processes at the first submit), two units in flight per
+        # worker: none waits for the parent to hand out the next.
         for i, u in it:
             pending[pool.submit(fn, u)] = i
             if len(pending) >= 2 * workers:
                 break
-        while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for f in sorted(done, key=pending.__getitem__):
-                i = pending.pop(f)
-                yield i, f.result()
-                nxt = next(it, None)
-                if nxt is not None:
-                    pending[pool.submit(fn, nxt[1])] = nxt[0]
+        return _drain(pool, fn, pending, it)
     return run
+
+
+def _drain(pool: Executor, fn: Callable[[Any], Any], pending: dict[Future, int],
+           it: Iterator[tuple[int, Any]]) -> Iterator[tuple[int, Any]]:
+    """Yield results as they complete, submitting one more unit from `it` for each."""
+    while pending:
+        done, _ = wait(pending, return_when=FIRST_COMPLETED)
+        for f in sorted(done, key=pending.__getitem__):
+            i = pending.pop(f)
+            yield i, f.result()
+            nxt = next(it, None)
+            if nxt is not None:
+                pending[pool.submit(fn, nxt[1])] = nxt[0]
 
 
 def _apply(fn: Callable[[Any], Any], unit: Any) -> Any:
