@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import signal
 import time
 from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
+from bopask.errors import WorkerDied
 from bopask.scale.engine import EngineConfig, map_units, open_engine
 from bopask.scale.store import UnitStore
 
@@ -91,3 +94,16 @@ def test_workers_needing_one_model_compute_it_once(synth_root: Path, tmp_path: P
     assert [p.exitcode for p in procs] == [0, 0]
     assert len(log.read_text().split()) == 1
     assert len(list((tmp_path / "cache").glob("obj_000001_*.npz"))) == 1
+
+
+def _dies(u: int) -> int:
+    if u == 3:
+        os.kill(os.getpid(), signal.SIGKILL)  # as the OOM killer would
+    time.sleep(0.05)
+    return u
+
+
+def test_a_killed_worker_is_one_clear_error() -> None:
+    with pytest.raises(WorkerDied, match="worker process died"):
+        for _ in map_units(_dies, list(range(8)), EngineConfig("local", 2)):
+            pass

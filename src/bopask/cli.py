@@ -13,7 +13,7 @@ import typer
 
 from bopask import commands
 from bopask.app import app
-from bopask.errors import BopaskError
+from bopask.errors import BopaskError, WorkerDied
 
 for _m in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
     importlib.import_module(f"bopask.commands.{_m.name}")
@@ -26,6 +26,9 @@ def main() -> None:
     except BopaskError as e:
         sys.stderr.write(f"bopask: {e.line()}\n")
         sys.exit(2)
+    except WorkerDied as e:
+        sys.stderr.write(f"bopask: {e}\n")
+        sys.exit(1)
     except typer.Abort:
         sys.stderr.write("bopask: aborted\n")
         sys.exit(130)

@@ -24,3 +24,8 @@ class InputError(BopaskError):
 
 class FrameSkipped(BopaskError):
     """A frame cannot be used (no depth, no visible object, ...); generation counts it and goes on."""
+
+
+class WorkerDied(Exception):
+    """A worker process ended abruptly (killed, out of memory, crashed): not bad input, so exit status 1;
+    the units stored so far are kept and a rerun resumes after them."""

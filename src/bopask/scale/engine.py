@@ -12,9 +12,12 @@ import os
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from typing import Any, Literal, Protocol
+
+from bopask.errors import WorkerDied
 
 Engine = Literal["local", "ray"]
 
@@ -89,18 +92,24 @@ def _pool_map(pool: Executor, workers: int) -> Mapper:
             pending[pool.submit(fn, u)] = i
             if len(pending) >= 2 * workers:
                 break
-        return _drain(pool, fn, pending, it)
+        return _drain(pool, fn, units, pending, it)
     return run
 
 
-def _drain(pool: Executor, fn: Callable[[Any], Any], pending: dict[Future, int],
+def _drain(pool: Executor, fn: Callable[[Any], Any], units: Sequence[Any], pending: dict[Future, int],
            it: Iterator[tuple[int, Any]]) -> Iterator[tuple[int, Any]]:
     """Yield results as they complete, submitting one more unit from `it` for each."""
     while pending:
         done, _ = wait(pending, return_when=FIRST_COMPLETED)
         for f in sorted(done, key=pending.__getitem__):
             i = pending.pop(f)
-            yield i, f.result()
+            try:
+                res = f.result()
+            except BrokenProcessPool:
+                name = getattr(units[i], "id", units[i])
+                raise WorkerDied(f"a worker process died (killed or out of memory?) while running {name}; "
+                                 "the finished units are kept: rerun the same command to resume") from None
+            yield i, res
             nxt = next(it, None)
             if nxt is not None:
                 pending[pool.submit(fn, nxt[1])] = nxt[0]
