@@ -107,3 +107,19 @@ def test_a_killed_worker_is_one_clear_error() -> None:
     with pytest.raises(WorkerDied, match="worker process died"):
         for _ in map_units(_dies, list(range(8)), EngineConfig("local", 2)):
             pass
+
+
+def test_forkserver_pool_where_fork_is_not_used(monkeypatch) -> None:
+    """Off Linux the pool starts from a forkserver (preloading the unit's module): same results."""
+    import bopask.scale.engine as engine
+
+    monkeypatch.setenv("PYTHONPATH", str(Path(__file__).parent))
+    monkeypatch.setattr(engine.sys, "platform", "darwin")
+    units = list(range(4))
+    assert _collect(EngineConfig("local", 2), units) == [_unit(u) for u in units]
+    parents = {r for _, r in map_units(_parent_pid, units, EngineConfig("local", 2))}
+    assert os.getpid() not in parents  # the workers are the server's children, not forks of this process
+
+
+def _parent_pid(_: int) -> int:
+    return os.getppid()
