@@ -149,7 +149,7 @@ def test_valid_capture_reads(capture: Path) -> None:
     ("camera.json", lambda p: p.write_text("{\"cam_K\": [1, 2"), "corrupt JSON"),
     ("camera.json", lambda p: p.write_text(json.dumps({"cam_K": [500, 0, 48, 0, 500, 36, 0, 0, 0]})), "singular"),
     ("depth.png", lambda p: Image.fromarray(np.zeros((72, 96), np.uint16)).save(p), "no valid pixel"),
-    ("depth.png", lambda p: Image.fromarray(np.ones((70, 96), np.uint16)).save(p), "depth is 96x70"),
+    ("depth.png", lambda p: Image.fromarray(np.ones((70, 96), np.uint16)).save(p), "is 96x70 but rgb.png is 96x72"),
     ("mask.png", lambda p: Image.fromarray(np.zeros((72, 90), np.uint8)).save(p), "mask is 90x72"),
     ("rgb.png", lambda p: p.write_bytes(b"\x89PNG\r\n\x1a\nbroken"), "unreadable image"),
     ("labels.json", lambda p: p.write_text("[1, 2]"), "must map instance ids"),

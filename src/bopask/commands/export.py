@@ -15,8 +15,9 @@ _RECORD_KEYS = ("id", "dataset", "split", "scene_id", "image", "image_size", "ty
 
 def check_dataset(out: Path) -> None:
     """Raise InputError naming the file when OUT's manifest or records are not whole enough to export
-    (a manifest that is not an object with a config, a record lacking a key, a missing image)."""
-    from bopask.io.images import read_json
+    (a manifest that is not an object with a config, a record lacking a key, an image that is missing,
+    outside OUT, unreadable, not 8-bit or not of the record's image_size)."""
+    from bopask.io.images import check_rgb_mode, image_header, read_json, verify_image
     from bopask.score.records import iter_records
 
     mpath = out / "manifest.json"
@@ -24,12 +25,20 @@ def check_dataset(out: Path) -> None:
         m = read_json(mpath)
         if not isinstance(m, dict) or not isinstance(m.get("config"), dict):
             raise InputError("not a manifest written by `bopask generate` (needs a config object)", mpath)
+    checked: set[tuple[Path, tuple[int, ...]]] = set()
     for rec in iter_records(out):
         lacks = [k for k in _RECORD_KEYS if k not in rec]
         if lacks:
             raise InputError(f"record {rec['id']!r} lacks {', '.join(lacks)}", out / "qa" / f"{rec['type']}.jsonl")
-        if not (out / str(rec["image"])).is_file():
-            raise InputError(f"image of record {rec['id']!r} not found", out / str(rec["image"]))
+        image = out / rec["image"]
+        if not image.resolve().is_relative_to(out.resolve()):
+            raise InputError(f"image of record {rec['id']!r} lies outside the dataset folder", image)
+        if not image.is_file():
+            raise InputError(f"image of record {rec['id']!r} not found", image)
+        if (image, tuple(rec["image_size"])) not in checked:  # each image once, against each size it is said to have
+            verify_image(image, tuple(rec["image_size"]))
+            check_rgb_mode(image_header(image)[1], image)
+            checked.add((image, tuple(rec["image_size"])))
 
 
 @app.command()

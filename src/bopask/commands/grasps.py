@@ -40,7 +40,8 @@ def grasps(cfg: GraspsConfig) -> dict:
     layout = capture_layout(cap, seed=cfg.seed)
     ids = [o.obj_id for o in layout.objects]
     if cfg.object is not None and cfg.object not in ids:
-        raise InputError(f"no object {cfg.object} with depth in mask.png (have {ids})", cfg.capture / "mask.png")
+        why = "too few valid depth pixels" if cfg.object in layout.meta["objects_without_depth"] else "not in mask.png"
+        raise InputError(f"no object {cfg.object} with depth in mask.png ({why}; have {ids})", cfg.capture / "mask.png")
     view = layout.views[0]
     T_cam_from_world = view.T_cam_from_world
     gcfg = GraspConfig(top_k=cfg.top, seed=cfg.seed)
@@ -56,7 +57,8 @@ def grasps(cfg: GraspsConfig) -> dict:
                          "points_2d": keypoints_2d(T_cam_from_grasp, g.width_m, view.K, FRANKA_HAND)})
         out.append({"id": obj.obj_id, "grasps": rows})
     return {"gripper": FRANKA_HAND.spec_json(), "objects": out,
-            "T_world_from_cam": np.asarray(view.T_world_from_cam).tolist()}
+            "T_world_from_cam": np.asarray(view.T_world_from_cam).tolist(),
+            "objects_without_depth": layout.meta["objects_without_depth"]}
 
 
 @app.command("grasps")

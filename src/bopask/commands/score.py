@@ -34,8 +34,13 @@ def score(cfg: ScoreConfig) -> dict[str, Any]:
         raise InputError(f"unknown --coords {cfg.coords!r}; choose one of: {', '.join(DIALECTS)}")
     if cfg.by is not None and cfg.by not in BY_KEYS:
         raise InputError(f"unknown --by {cfg.by!r}; choose one of: {', '.join(BY_KEYS)}")
+    if cfg.per_sample is not None and cfg.per_sample.resolve() == cfg.predictions.resolve():
+        raise InputError("--per-sample would overwrite the predictions it scores; give another file", cfg.per_sample)
     preds, stats = read_predictions(cfg.predictions)
     scored = score_predictions(iter_records(cfg.qa), preds, cfg.coords)
+    if preds and scored.unknown_ids == len(preds):
+        raise InputError(f"none of its {len(preds)} prediction ids is a record of {cfg.qa} (e.g. "
+                         f"{next(iter(preds))!r}): predictions of another dataset?", cfg.predictions)
     res = summarize(scored, cfg.by)
     res["overall"].update(malformed_lines=stats["malformed"], duplicate_ids=stats["duplicates"])
     res["coords"] = cfg.coords or "as asked"

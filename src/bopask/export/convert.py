@@ -10,7 +10,7 @@ from bopask.errors import InputError
 from bopask.io.images import read_json
 from bopask.qa.grammar import restyle
 from bopask.score.formats import QA_TYPES, format_answer
-from bopask.score.records import iter_jsonl
+from bopask.score.records import iter_records
 
 
 def read_dataset(out: Path) -> tuple[dict, list[dict]]:
@@ -19,12 +19,10 @@ def read_dataset(out: Path) -> tuple[dict, list[dict]]:
     if not mpath.is_file():
         raise InputError("no manifest.json: not a folder written by `bopask generate`", mpath)
     manifest = read_json(mpath)
-    recs: list[dict] = []
-    for t in QA_TYPES:
-        p = out / "qa" / f"{t}.jsonl"
-        if p.is_file():
-            recs += [rec for _, rec in iter_jsonl(p)]
-    return manifest, recs
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("config"), dict):
+        raise InputError("not a manifest written by `bopask generate` (needs a config object)", mpath)
+    order = {t: k for k, t in enumerate(QA_TYPES)}
+    return manifest, sorted(iter_records(out), key=lambda r: order[r["type"]])  # stable: file order within a type
 
 
 def convert_record(rec: dict, src: tuple[str, str], dialect: str, style: str) -> dict:

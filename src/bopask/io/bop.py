@@ -7,6 +7,7 @@ masks are optional (BOP test splits ship no GT). Each scene's JSON files are par
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass
 from functools import cached_property
@@ -18,8 +19,10 @@ from bopask.errors import InputError
 from bopask.geometry import invert_T, is_rotation, make_T, project
 from bopask.io.images import (
     RGB_EXTS,
-    image_size,
+    check_rgb_mode,
+    image_header,
     int_key,
+    json_numbers,
     parse_K,
     positive_number,
     read_depth_png,
@@ -37,8 +40,16 @@ _CAM_RE = re.compile(r"^scene_camera(?:_(?P<sensor>.+))?\.json$")
 
 # An object centre nearer than this to the camera [m] means translations in metres, not millimetres.
 MIN_OBJECT_Z_M = 0.01
+# An object centre farther than this from the camera [m] is no table-top scene: units or values are wrong.
+MAX_OBJECT_DIST_M = 100.0
 # Depth at the objects may differ from their GT distance by this factor before the units are suspect.
 MAX_DEPTH_GT_RATIO = 4.0
+
+
+def present(path: Path) -> bool:
+    """Whether anything is at `path` (also a directory or a dangling symlink): reading it then names the
+    problem instead of the file being taken for absent."""
+    return os.path.lexists(path)
 
 
 def with_sensor(name: str, sensor: str | None) -> str:
@@ -137,7 +148,7 @@ class Frame:
         for inst in self.instances:
             for visible in (True, False):
                 p = self.mask_path(inst.gt_idx, visible)
-                if p.is_file():
+                if present(p):
                     verify_image(p, size)
 
     def _check_depth_units(self, depth_m: np.ndarray) -> None:
@@ -164,12 +175,12 @@ class Frame:
 
     def has_masks(self, visible: bool = True) -> bool:
         """Whether every GT instance of the frame has its mask file (False for a frame without instances)."""
-        return bool(self.instances) and all(self.mask_path(i.gt_idx, visible).is_file() for i in self.instances)
+        return bool(self.instances) and all(present(self.mask_path(i.gt_idx, visible)) for i in self.instances)
 
     def mask(self, gt_idx: int, visible: bool = True) -> np.ndarray | None:
         """BOP mask file of instance gt_idx as bool (H, W), or None when the file is absent."""
         p = self.mask_path(gt_idx, visible)
-        if not p.is_file():
+        if not present(p):
             return None
         m = read_mask(p) > 0
         if m.shape != (self.camera.height, self.camera.width):
@@ -178,12 +189,41 @@ class Frame:
         return m
 
 
+def _obj_id(raw: object) -> int:
+    """A JSON obj_id as an int; ValueError unless it is an integer (1 or 1.0, not "1", true or 1.5)."""
+    if isinstance(raw, bool) or not isinstance(raw, int | float) or raw != int(raw):
+        raise ValueError(raw)
+    return int(raw)
+
+
+def _gt_info(e: object, path: Path, what: str) -> GtInfo:
+    """One scene_gt_info entry; InputError naming `path` unless its boxes are 4 integers with non-negative
+    size (or bop_toolkit's [-1, -1, -1, -1] for no pixel), its counts non-negative integers and visib_fract
+    in [0, 1]."""
+    try:
+        boxes = [json_numbers(e[k], 4) for k in ("bbox_obj", "bbox_visib")]  # type: ignore[index]
+        counts = json_numbers([e[k] for k in ("px_count_all", "px_count_valid", "px_count_visib")], 3)  # type: ignore[index]
+        visib = json_numbers(e["visib_fract"], 1)[0]  # type: ignore[index]
+    except (KeyError, TypeError, ValueError):
+        raise InputError(f"{what}: malformed entry (needs bbox_obj, bbox_visib, px_count_*, visib_fract numbers)",
+                         path) from None
+    for name, b in zip(("bbox_obj", "bbox_visib"), boxes, strict=True):
+        if not np.all(np.isfinite(b)) or np.any(b != np.round(b)) or not (np.all(b[2:] >= 0) or np.all(b == -1)):
+            raise InputError(f"{what}: {name} must be [x, y, w, h] integers with w, h >= 0, got {b.tolist()}", path)
+    if np.any(counts < 0) or np.any(counts != np.round(counts)):
+        raise InputError(f"{what}: px_count_* must be non-negative integers, got {counts.tolist()}", path)
+    if not 0 <= visib <= 1:
+        raise InputError(f"{what}: visib_fract must lie in [0, 1], got {visib}", path)
+    bo, bv = (tuple(int(x) for x in b) for b in boxes)
+    return GtInfo(bo, bv, int(counts[0]), int(counts[1]), int(counts[2]), float(visib))  # type: ignore[arg-type]
+
+
 def _parse_Rt(R_raw: object, t_raw: object, path: Path, what: str) -> np.ndarray:
     """4x4 [m] from BOP's row-major R and t [mm]; rejects non-rotations."""
     try:
-        R = np.array(R_raw, float).reshape(3, 3)
-        t = np.array(t_raw, float).reshape(3) * 1e-3
-    except (TypeError, ValueError):
+        R = json_numbers(R_raw, 9).reshape(3, 3)
+        t = json_numbers(t_raw, 3) * 1e-3
+    except ValueError:
         raise InputError(f"{what}: rotation must hold 9 and translation 3 numbers", path) from None
     # Real releases store rotations to 8 decimals and some drift by ~0.5% (LM-O): allow 5%.
     if not is_rotation(R, tol=0.05):
@@ -222,7 +262,7 @@ class Scene:
         """The scene's `stem` JSON file as a dict ({} when absent); InputError saying it must map image ids
         to `what` when it is not an object."""
         p = self._json_path(stem)
-        if not p.is_file():
+        if not present(p):
             return {}
         d = read_json(p)
         if not isinstance(d, dict):
@@ -238,13 +278,23 @@ class Scene:
         return self._optional_json("scene_gt_info", "lists of entries")
 
     @cached_property
-    def im_ids(self) -> list[int]:
-        """Image ids of the scene, sorted."""
+    def camera_ids(self) -> list[int]:
+        """Image ids of scene_camera alone, sorted (readable when scene_gt is not)."""
         return sorted(int_key(k, "image id", self._json_path("scene_camera")) for k in self._camera_raw)
+
+    @cached_property
+    def im_ids(self) -> list[int]:
+        """Image ids of the scene, sorted: those of scene_camera and of scene_gt / scene_gt_info too, so a frame
+        posed but without a camera is reported (as it is read), not silently dropped. InputError naming the
+        file of a key that is not an image id."""
+        ids = set(self.camera_ids)
+        for stem, raw in (("scene_gt", self._gt_raw), ("scene_gt_info", self._gt_info_raw)):
+            ids |= {int_key(k, "image id", self._json_path(stem)) for k in raw}
+        return sorted(ids)
 
     def load(self) -> None:
         """Parse the scene's JSON files now; InputError naming a missing, corrupt or frameless one."""
-        if not self.im_ids:
+        if not self._camera_raw or not self.im_ids:
             raise InputError("holds no frame", self._json_path("scene_camera"))
         _ = self._gt_raw, self._gt_info_raw
 
@@ -252,7 +302,7 @@ class Scene:
         d = self._img_dir(stem)
         for ext in RGB_EXTS:
             p = d / f"{im_id:06d}{ext}"
-            if p.is_file():
+            if present(p):
                 return p
         return None
 
@@ -277,42 +327,41 @@ class Scene:
         rgb = self._find_image("rgb", im_id) or self._find_image("gray", im_id)
         if rgb is None:
             raise InputError(f"no rgb or gray image for frame {im_id}", self._img_dir("rgb"))
-        W, H = image_size(rgb)
+        (W, H), mode = image_header(rgb)
+        check_rgb_mode(mode, rgb)
         depth = self._img_dir("depth") / f"{im_id:06d}.png"
         gt_path, info_path = self._json_path("scene_gt"), self._json_path("scene_gt_info")
         gts = self._gt_raw.get(str(im_id), [])
         infos = self._gt_info_raw.get(str(im_id), [])
         if not isinstance(gts, list):
             raise InputError(f"frame {im_id}: entry must be a list", gt_path)
+        if not isinstance(infos, list):
+            raise InputError(f"frame {im_id}: entry must be a list", info_path)
         if infos and len(infos) != len(gts):
             raise InputError(f"frame {im_id}: {len(infos)} entries but scene_gt has {len(gts)}", info_path)
         insts = []
         for k, g in enumerate(gts):
             try:
-                oid = int(g["obj_id"])
+                oid = _obj_id(g["obj_id"])
                 T = _parse_Rt(g["cam_R_m2c"], g["cam_t_m2c"], gt_path, f"frame {im_id} instance {k}")
             except (KeyError, TypeError, ValueError):
-                raise InputError(f"frame {im_id} instance {k}: needs obj_id, cam_R_m2c, cam_t_m2c", gt_path) from None
-            z = float(T[2, 3])
+                raise InputError(f"frame {im_id} instance {k}: needs obj_id (an integer), cam_R_m2c, cam_t_m2c",
+                                 gt_path) from None
+            z, dist = float(T[2, 3]), float(np.linalg.norm(T[:3, 3]))
+            if dist > MAX_OBJECT_DIST_M:
+                raise InputError(f"frame {im_id} instance {k} (object {oid}): centre {dist:.3g} m from the camera, "
+                                 f"beyond {MAX_OBJECT_DIST_M:g} m: cam_t_m2c must be in millimetres", gt_path)
             if z <= 0:
                 raise InputError(f"frame {im_id} instance {k} (object {oid}): centre is behind the camera "
                                  f"(z = {z:.3f} m)", gt_path)
             if z < MIN_OBJECT_Z_M:
                 raise InputError(f"frame {im_id} instance {k} (object {oid}): centre only {z * 1e3:.2f} mm in "
                                  "front of the camera: cam_t_m2c must be in millimetres", gt_path)
-            gi = None
-            if infos:
-                try:
-                    e = infos[k]
-                    gi = GtInfo(tuple(int(x) for x in e["bbox_obj"]), tuple(int(x) for x in e["bbox_visib"]),
-                                int(e["px_count_all"]), int(e["px_count_valid"]), int(e["px_count_visib"]),
-                                float(e["visib_fract"]))
-                except (KeyError, TypeError, ValueError):
-                    raise InputError(f"frame {im_id} instance {k}: malformed entry", info_path) from None
+            gi = _gt_info(infos[k], info_path, f"frame {im_id} instance {k}") if infos else None
             insts.append(Instance(oid, k, T, gi))
         return Frame(self.dataset, self.split, self.scene_id, im_id, self.sensor,
                      Camera(K, W, H, depth_scale, T_cw), tuple(insts), self.dir, rgb,
-                     depth if depth.is_file() else None)
+                     depth if present(depth) else None)
 
     def frames(self) -> list[Frame]:
         """Every frame of the scene, in image-id order."""
@@ -335,14 +384,14 @@ class BopDataset:
     def models(self) -> ModelSet:
         """The object models (models/ preferred; models_eval/ when that is all there is)."""
         for sub in ("models", "models_eval"):
-            if (self.root / sub / "models_info.json").is_file():
+            if present(self.root / sub / "models_info.json"):
                 return ModelSet(self.root / sub, self.cache_dir)
         raise InputError("no models/models_info.json", self.root / "models")
 
     @property
     def has_models(self) -> bool:
         """Whether models/ (or models_eval/) holds a models_info.json."""
-        return any((self.root / s / "models_info.json").is_file() for s in ("models", "models_eval"))
+        return any(present(self.root / s / "models_info.json") for s in ("models", "models_eval"))
 
     def splits(self) -> list[str]:
         """Folders holding at least one scene folder (six digits); a scene without its camera file is an
@@ -383,7 +432,7 @@ class BopDataset:
             d = self.root / split / f"{scene_id:06d}"
             if not d.is_dir():
                 raise InputError(f"no scene {scene_id} in split {split!r} (have {self.scene_ids(split)})", d)
-            if sensor is None and not (d / "scene_camera.json").is_file():
+            if sensor is None and not present(d / "scene_camera.json"):
                 sens = [s for s in self.sensors(split) if s is not None]
                 if sens:
                     sensor = sens[0]

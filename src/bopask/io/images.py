@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -16,36 +17,73 @@ from bopask.errors import InputError
 RGB_EXTS = (".png", ".jpg", ".jpeg", ".tif", ".tiff")
 
 
+class _DuplicateKey(ValueError):
+    pass
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict:
+    """object_pairs_hook: a JSON object as a dict, refusing a key given twice (json keeps the last silently)."""
+    d = dict(pairs)
+    if len(d) != len(pairs):
+        seen: set[str] = set()
+        raise _DuplicateKey(next(k for k, _ in pairs if k in seen or seen.add(k)))  # type: ignore[func-returns-value]
+    return d
+
+
 def read_json(path: Path) -> Any:
-    """Parse a JSON file; missing or corrupt files raise InputError naming the file."""
+    """Parse a JSON file (a leading UTF-8 BOM is allowed); missing, corrupt or ambiguous (a key twice in one
+    object) files raise InputError naming the file."""
     try:
-        with open(path, encoding="utf-8") as f:
-            return json.load(f)
+        with open(path, encoding="utf-8-sig") as f:
+            return json.load(f, object_pairs_hook=_unique_keys)
     except FileNotFoundError:
         raise InputError("file not found", path) from None
     except json.JSONDecodeError as e:
         raise InputError(f"corrupt JSON (line {e.lineno}, column {e.colno}: {e.msg})", path) from None
+    except _DuplicateKey as e:
+        raise InputError(f"corrupt JSON: key {e.args[0]!r} appears twice in one object", path) from None
+    except RecursionError:
+        raise InputError("corrupt JSON: nested too deeply", path) from None
     except (OSError, UnicodeDecodeError) as e:
         raise InputError(f"unreadable: {e}", path) from None
 
 
+def json_numbers(raw: object, n: int) -> np.ndarray:
+    """`n` JSON numbers (a flat or nested list, row-major) as float64 (n,); ValueError when any leaf is not an
+    int or float (strings, booleans and null are not numbers) or the count differs."""
+    def leaves(x: object) -> list[float]:
+        if isinstance(x, list | tuple):
+            return [v for e in x for v in leaves(e)]
+        if isinstance(x, int | float) and not isinstance(x, bool):
+            return [float(x)]
+        raise ValueError(f"{x!r} is not a number")
+
+    out = leaves(raw)
+    if len(out) != n:
+        raise ValueError(f"{len(out)} numbers, expected {n}")
+    return np.array(out, float)
+
+
 def positive_number(raw: object, key: str, path: Path) -> float:
-    """`raw` as a finite positive float; InputError naming `key` and `path` otherwise."""
-    try:
-        v = float(raw)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InputError(f"{key} must be a number, got {raw!r}", path) from None
+    """`raw` (a JSON number: not a string or boolean) as a finite positive float; InputError naming `key` and
+    `path` otherwise."""
+    if isinstance(raw, bool) or not isinstance(raw, int | float):
+        raise InputError(f"{key} must be a number, got {raw!r}", path)
+    v = float(raw)
     if not np.isfinite(v) or v <= 0:
         raise InputError(f"{key} must be positive, got {v}", path)
     return v
 
 
+_INT_KEY = re.compile(r"0|[1-9][0-9]*")
+
+
 def int_key(key: str, what: str, path: Path | str) -> int:
-    """A JSON object key such as "12" as an int; InputError "<what> '<key>' is not an integer" naming `path`."""
-    try:
-        return int(key)
-    except ValueError:
-        raise InputError(f"{what} {key!r} is not an integer", path) from None
+    """A JSON object key such as "12" as an int; InputError "<what> '<key>' is not an integer" naming `path`
+    unless it is written plainly (no sign, padding, spaces or decimals), as lookups by str(id) need."""
+    if not _INT_KEY.fullmatch(key):
+        raise InputError(f"{what} {key!r} is not an integer (plain digits, no sign or padding)", path)
+    return int(key)
 
 
 def parse_K(raw: object, path: Path, what: str = "") -> np.ndarray:
@@ -53,8 +91,8 @@ def parse_K(raw: object, path: Path, what: str = "") -> np.ndarray:
     frame) when it is not 9 finite numbers with positive focal lengths and an invertible matrix."""
     pre = f"{what}: " if what else ""
     try:
-        K = np.array(raw, float).reshape(3, 3)
-    except (TypeError, ValueError):
+        K = json_numbers(raw, 9).reshape(3, 3)
+    except ValueError:
         raise InputError(f"{pre}cam_K must hold 9 numbers", path) from None
     if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0 or abs(np.linalg.det(K)) < 1e-9:
         raise InputError(f"{pre}cam_K is zero or singular (fx={K[0, 0]}, fy={K[1, 1]})", path)
@@ -68,8 +106,22 @@ def _image_errors(path: Path) -> Iterator[None]:
         yield
     except FileNotFoundError:
         raise InputError("file not found", path) from None
+    except Image.DecompressionBombError:
+        raise InputError("image too large to decode (Pillow's decompression-bomb limit)", path) from None
     except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as e:
         raise InputError(f"unreadable image ({e.__class__.__name__})", path) from None
+
+
+# Pillow modes of 16/32-bit images: converting them to 8-bit RGB clips, so an rgb image in one is refused.
+HIGH_BIT_MODES = ("I", "I;16", "I;16B", "I;16L", "I;16N", "F")
+# Pillow modes of 8-bit images: a depth PNG in one is not BOP's 16-bit depth.
+LOW_BIT_MODES = ("1", "L", "P", "LA", "PA")
+
+
+def check_rgb_mode(mode: str, path: Path) -> None:
+    """InputError naming `path` when an rgb/gray image of Pillow mode `mode` is not 8 bits per channel."""
+    if mode in HIGH_BIT_MODES:
+        raise InputError(f"rgb image is {mode} (16/32-bit): expected 8 bits per channel", path)
 
 
 def _open(path: Path) -> Image.Image:
@@ -94,22 +146,25 @@ def verify_image(path: Path, size: tuple[int, int] | None = None) -> None:
 
 
 def read_rgb(path: Path) -> np.ndarray:
-    """RGB image (H, W, 3) uint8; gray and palette images are converted."""
+    """RGB image (H, W, 3) uint8; gray and palette images are converted, 16-bit ones refused."""
     im = _open(path)
+    check_rgb_mode(im.mode, path)
     if im.mode != "RGB":
         im = im.convert("RGB")
     return np.asarray(im)
 
 
-def image_size(path: Path) -> tuple[int, int]:
-    """(W, H) of an image file without decoding its pixels."""
+def image_header(path: Path) -> tuple[tuple[int, int], str]:
+    """(W, H) and Pillow mode of an image file without decoding its pixels."""
     with _image_errors(path), Image.open(path) as im:
-        return im.size
+        return im.size, im.mode
 
 
 def read_depth_png(path: Path, depth_scale: float) -> np.ndarray:
     """Depth (H, W) float32 [m] from a 16-bit PNG in units of `depth_scale` millimetres; 0 = invalid."""
     im = _open(path)
+    if im.mode in LOW_BIT_MODES:
+        raise InputError(f"depth must be a 16-bit PNG, got an 8-bit one (mode {im.mode})", path)
     arr = np.asarray(im)
     if arr.ndim != 2:
         raise InputError(f"depth must be a single-channel image, got shape {arr.shape}", path)
@@ -122,9 +177,11 @@ def read_depth_npy(path: Path) -> np.ndarray:
         arr = np.load(path, allow_pickle=False)
     except FileNotFoundError:
         raise InputError("file not found", path) from None
+    except EOFError:
+        raise InputError("empty or truncated .npy", path) from None
     except (ValueError, OSError) as e:
         raise InputError(f"unreadable .npy ({e})", path) from None
-    if arr.ndim != 2 or not np.issubdtype(arr.dtype, np.number):
+    if arr.ndim != 2 or not (np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)):
         raise InputError(f"depth must be a numeric H×W array, got {arr.dtype} {arr.shape}", path)
     return arr.astype(np.float32)
 

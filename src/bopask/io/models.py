@@ -10,7 +10,12 @@ import numpy as np
 import trimesh
 
 from bopask.errors import InputError
-from bopask.io.images import int_key, read_json
+from bopask.geometry import is_rotation
+from bopask.io.images import int_key, json_numbers, read_json
+
+# A mesh's largest extent may differ from models_info's largest size by this factor before its units
+# (or the info) are suspect: models_eval resamples, so the two never agree exactly.
+MAX_EXTENT_RATIO = 1.5
 
 
 @dataclass(frozen=True)
@@ -27,26 +32,39 @@ class ModelInfo:
     @staticmethod
     def from_json(obj_id: int, d: dict, path: Path) -> ModelInfo:
         """One models_info.json entry (mm) in metres; InputError naming `path` when a key is missing or bad."""
+        if not isinstance(d, dict):
+            raise InputError(f"object {obj_id}: entry must be an object, got {d!r}", path)
         try:
-            mn = np.array([d["min_x"], d["min_y"], d["min_z"]], float) * 1e-3
-            sz = np.array([d["size_x"], d["size_y"], d["size_z"]], float) * 1e-3
-            diam = float(d["diameter"]) * 1e-3
-        except (KeyError, TypeError, ValueError) as e:
-            raise InputError(f"object {obj_id}: missing or bad key {e}", path) from None
+            mn = json_numbers([d["min_x"], d["min_y"], d["min_z"]], 3) * 1e-3
+            sz = json_numbers([d["size_x"], d["size_y"], d["size_z"]], 3) * 1e-3
+            diam = json_numbers(d["diameter"], 1)[0] * 1e-3
+        except KeyError as e:
+            raise InputError(f"object {obj_id}: missing key {e}", path) from None
+        except ValueError as e:
+            raise InputError(f"object {obj_id}: min_*, size_* and diameter must be numbers ({e})", path) from None
         disc = []
         try:
             for s in d.get("symmetries_discrete", []):
-                T = np.array(s, float).reshape(4, 4)
+                T = json_numbers(s, 16).reshape(4, 4)
                 T[:3, 3] *= 1e-3
                 disc.append(T)
             cont = tuple(
-                {"axis": [float(a) for a in np.reshape(s["axis"], 3)],
-                 "offset_m": [float(o) * 1e-3 for o in np.reshape(s["offset"], 3)]}
+                {"axis": json_numbers(s["axis"], 3).tolist(), "offset_m": (json_numbers(s["offset"], 3) * 1e-3).tolist()}
                 for s in d.get("symmetries_continuous", [])
             )
         except (KeyError, TypeError, ValueError):
             raise InputError(f"object {obj_id}: symmetries must be 16-number matrices and "
                              "{axis, offset} triples", path) from None
+        for T in disc:
+            if not (np.all(np.isfinite(T)) and is_rotation(T[:3, :3], tol=0.05) and np.allclose(T[3], [0, 0, 0, 1])):
+                raise InputError(f"object {obj_id}: a discrete symmetry is not a rigid transform", path)
+        for c in cont:
+            a = np.asarray(c["axis"])
+            if not (np.all(np.isfinite(a)) and np.linalg.norm(a) > 1e-6 and np.all(np.isfinite(c["offset_m"]))):
+                raise InputError(f"object {obj_id}: a continuous symmetry's axis must be a finite non-zero vector",
+                                 path)
+        if not np.all(np.isfinite(mn)):
+            raise InputError(f"object {obj_id}: min_x, min_y, min_z must be finite, got {mn * 1e3} mm", path)
         if not (np.all(np.isfinite(sz)) and np.all(sz > 0)):
             raise InputError(f"object {obj_id}: size must be positive, got {sz * 1e3} mm", path)
         if not (np.isfinite(diam) and diam > 0):
@@ -87,11 +105,18 @@ def load_ply(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         raise InputError(f"unreadable PLY ({e.__class__.__name__}: {e})", path) from None
     if not isinstance(m, trimesh.Trimesh) or len(m.vertices) == 0 or len(m.faces) == 0:
         raise InputError("PLY holds no triangle mesh", path)
+    v, f = np.asarray(m.vertices, float), np.asarray(m.faces, np.int64)
+    if not np.all(np.isfinite(v)):
+        raise InputError(f"{int(np.sum(~np.isfinite(v).all(1)))} vertices are NaN or infinite", path)
+    if f.min() < 0 or f.max() >= len(v):
+        raise InputError(f"faces index vertices {f.min()}..{f.max()} but the PLY has {len(v)}", path)
+    if np.ptp(v, axis=0).max() <= 0:
+        raise InputError("mesh has zero extent (every vertex at one point)", path)
     colors = None
     vc = getattr(m.visual, "vertex_colors", None)
     if m.visual.kind == "vertex" and vc is not None and len(vc) == len(m.vertices):
         colors = np.asarray(vc)[:, :3].astype(np.uint8)
-    return np.asarray(m.vertices, float), np.asarray(m.faces, np.int64), colors
+    return v, f, colors
 
 
 def write_ply(path: Path, vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray,
@@ -154,6 +179,11 @@ class ModelSet:
                              self.dir / "models_info.json")
         if obj_id not in self._models:
             v, f, c = load_ply(self.path(obj_id))
+            info = self.info[obj_id]
+            ratio = float(np.ptp(v, axis=0).max() * 1e-3 / info.bbox_size_m.max())
+            if not 1 / MAX_EXTENT_RATIO <= ratio <= MAX_EXTENT_RATIO:
+                raise InputError(f"mesh extent is {ratio:.3g} x object {obj_id}'s size in models_info.json: "
+                                 "the PLY must be in millimetres, as the info", self.path(obj_id))
             self._models[obj_id] = ObjectModel(obj_id, v * 1e-3, f, self.info[obj_id], c, self.cache_dir)
         return self._models[obj_id]
 

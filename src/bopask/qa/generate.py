@@ -25,7 +25,7 @@ from pathlib import Path
 
 from bopask import __version__
 from bopask.errors import FrameSkipped, InputError
-from bopask.io.bop import BopDataset, with_sensor
+from bopask.io.bop import BopDataset, present, with_sensor
 from bopask.qa.config import GenerateConfig
 from bopask.qa.records import dataset_name, image_relpath, layout_records
 from bopask.scale.engine import EngineConfig, open_engine
@@ -86,9 +86,19 @@ def warm_job(cfg: GenerateConfig, obj_id: int) -> int:
 
 
 def _objects_shown(ds: BopDataset, cfg: GenerateConfig, unit: Unit) -> list[int]:
-    """obj_id of every modelled instance in the unit's frames (with repeats: one per instance and frame)."""
+    """obj_id of every modelled instance (models_info entry and mesh file) in the unit's frames (with
+    repeats: one per instance and frame)."""
+    from bopask.perception.masks import has_model
+
     sc = ds.scene(cfg.split, unit.scene_id, unit.sensor)
-    return [o for im in unit.frames for o in sc.gt_obj_ids(im) if o in ds.models]
+    return [o for im in unit.frames for o in sc.gt_obj_ids(im) if has_model(ds.models, o)]
+
+
+def load_meshes(ds: BopDataset, cfg: GenerateConfig, units: list[Unit]) -> None:
+    """Read every mesh the units show, so a malformed PLY is bad input before OUT is touched (forked
+    workers then inherit the parsed meshes)."""
+    for o in sorted({o for u in units for o in _objects_shown(ds, cfg, u)}):
+        ds.models.get(o)
 
 
 def run_job(cfg: GenerateConfig, job: int | Unit) -> dict | int:
@@ -169,7 +179,8 @@ def scene_sensors(ds: BopDataset, split: str, scene_id: int, sensors: list[str |
     """Those of `sensors` whose camera file the scene holds; [None] when it holds none of any sensor (so
     reading it names the missing scene_camera.json) and no other sensor's either."""
     d = ds.root / split / f"{scene_id:06d}"
-    found = [s for s in sensors if (d / f"{with_sensor('scene_camera', s)}.json").is_file()]
+    # present(), not is_file(): a camera "file" that is a folder must be read (and reported), not passed over.
+    found = [s for s in sensors if present(d / f"{with_sensor('scene_camera', s)}.json")]
     if found or any(d.glob("scene_camera*.json")):
         return found
     return [None]
@@ -211,11 +222,16 @@ def plan_units(ds: BopDataset, cfg: GenerateConfig, scene_ids: list[int]) -> tup
 
 
 def _listed_frames(ds: BopDataset, cfg: GenerateConfig, scene_id: int, sensor: str | None) -> list[int]:
-    """Image ids of a malformed scene as far as they can be read (none when scene_camera.json is broken)."""
+    """Image ids of a malformed scene as far as they can be read (scene_camera's alone when scene_gt is
+    broken, none when scene_camera.json is)."""
+    sc = ds.scene(cfg.split, scene_id, sensor)
     try:
-        return ds.scene(cfg.split, scene_id, sensor).im_ids
+        return sc.im_ids
     except InputError:
-        return []
+        try:
+            return sc.camera_ids
+        except InputError:
+            return []
 
 
 def assemble(out: Path, results: list[dict], link_images: bool) -> dict:
@@ -259,8 +275,6 @@ def _versions() -> dict:
 
 def generate(cfg: GenerateConfig) -> dict:
     """Write the dataset of `cfg` under cfg.out and return its manifest (also OUT/manifest.json)."""
-    from tqdm import tqdm
-
     t0 = time.perf_counter()
     if Path(cfg.out).exists() and not Path(cfg.out).is_dir():
         raise InputError("output exists and is not a folder", cfg.out)
@@ -276,6 +290,23 @@ def generate(cfg: GenerateConfig) -> dict:
         ds.scene(cfg.split, s)  # raises InputError naming the valid scenes
     # Planned before OUT is touched, so bad input leaves no output folder behind.
     units, skipped, requested = plan_units(ds, cfg, scene_ids)
+    load_meshes(ds, cfg, units)
+    out = Path(cfg.out)
+    fresh = not out.exists()
+    try:
+        return _write(ds, cfg, units, skipped, requested, scene_ids, t0)
+    except InputError:
+        # Bad input found only while units ran: a run that created OUT leaves none of it behind.
+        if fresh:
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+
+
+def _write(ds: BopDataset, cfg: GenerateConfig, units: list[Unit], skipped: list[dict], requested: int,
+           scene_ids: list[int], t0: float) -> dict:
+    """Run the units not stored yet, assemble OUT and write its manifest; returns the manifest."""
+    from tqdm import tqdm
+
     out = Path(cfg.out)
     store = UnitStore(out)
     h = config_hash(cfg)

@@ -3,13 +3,20 @@
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from bopask.errors import InputError
+from bopask.io.images import json_numbers
+from bopask.score.formats import GRASP_KEYS, QA_TYPES
 
 _RECORD_KEYS = frozenset(("id", "type", "image_size", "target"))
+# Optional record keys and the JSON type each must have when present.
+_OPTIONAL = {"question": str, "answer": str, "image": str, "dataset": str, "split": str, "scene_id": int, "im_id": int}
 
 
 def qa_files(out: Path) -> list[Path]:
@@ -22,37 +29,118 @@ def qa_files(out: Path) -> list[Path]:
 
 
 def iter_jsonl(path: Path) -> Iterator[tuple[int, Any]]:
-    """(line number, parsed value) of each non-blank line of a UTF-8 JSONL file; a line that is not JSON
-    raises InputError naming the file and the line."""
-    with open(path, encoding="utf-8") as f:
-        for lineno, line in enumerate(f, 1):
-            if not line.strip():
-                continue
-            try:
-                value = json.loads(line)
-            except json.JSONDecodeError as e:
-                raise InputError(f"line {lineno}: not JSON ({e.msg})", path) from None
-            yield lineno, value
+    """(line number, parsed value) of each non-blank line of a UTF-8 JSONL file (a leading BOM allowed); a
+    file that cannot be read, or a line that is not UTF-8 or not JSON, raises InputError naming the file."""
+    lineno = 0
+    try:
+        with open(path, encoding="utf-8-sig") as f:
+            for lineno, line in enumerate(f, 1):
+                if not line.strip():
+                    continue
+                try:
+                    value = json.loads(line)
+                except json.JSONDecodeError as e:
+                    raise InputError(f"line {lineno}: not JSON ({e.msg})", path) from None
+                except RecursionError:
+                    raise InputError(f"line {lineno}: not JSON (nested too deeply)", path) from None
+                yield lineno, value
+    except UnicodeDecodeError:
+        raise InputError(f"line {lineno + 1}: not UTF-8 text", path) from None
+    except OSError as e:
+        raise InputError(f"unreadable ({e.strerror or e})", path) from None
+
+
+def _points_problem(raw: object, n: int | None, min_n: int = 1) -> str | None:
+    """What is wrong with `raw` as a list of [u, v] points [px] (exactly `n`, or at least `min_n`), or None."""
+    if not isinstance(raw, list) or not all(isinstance(p, list) and len(p) == 2 for p in raw):
+        return "must be a list of [u, v] points"
+    if (n is not None and len(raw) != n) or len(raw) < min_n:
+        return f"holds {len(raw)} points, expected {n if n is not None else f'at least {min_n}'}"
+    try:
+        pts = json_numbers(raw, 2 * len(raw))
+    except ValueError as e:
+        return str(e)
+    return None if np.all(np.isfinite(pts)) else "holds a non-finite coordinate"
+
+
+def _target_problem(qa_type: str, tg: dict) -> str | None:
+    """What is wrong with a record's `target` for the keys its type's scoring, export and overlays read."""
+    if qa_type == "pose":
+        return _points_problem(tg.get("corners_2d"), 8) and f"corners_2d {_points_problem(tg.get('corners_2d'), 8)}"
+    if qa_type == "grasp":
+        p2 = tg.get("points_2d")
+        if not isinstance(p2, dict) or not all(k in p2 for k in GRASP_KEYS):
+            return f"points_2d must map {', '.join(GRASP_KEYS)} to [u, v]"
+        bad = _points_problem([p2[k] for k in GRASP_KEYS], 5)
+        return bad and f"points_2d {bad}"
+    if qa_type == "trajectory":
+        bad = _points_problem(tg.get("path_2d"), None, 1)
+        return bad and f"path_2d {bad}"
+    if qa_type == "rearrangement":
+        bl = tg.get("blockers")
+        if not isinstance(bl, list) or not all(isinstance(b, dict) and isinstance(b.get("mask_rle"), dict)
+                                               and {"size", "counts"} <= b["mask_rle"].keys() for b in bl):
+            return "blockers must be a list of {point_2d, mask_rle: {size, counts}}"
+        bad = _points_problem([b.get("point_2d") for b in bl], None, 0)
+        return bad and f"blockers' point_2d {bad}"
+    return None if isinstance(tg.get("label"), bool) else f"label must be true or false, got {tg.get('label')!r}"
+
+
+def record_problem(rec: dict) -> str | None:
+    """What makes `rec` (holding _RECORD_KEYS) unusable as SPEC's question-answer record, or None."""
+    if not isinstance(rec["id"], str) or not rec["id"]:
+        return f"id must be a non-empty string, got {rec['id']!r}"
+    if rec["type"] not in QA_TYPES:
+        return f"record {rec['id']!r}: unknown type {rec['type']!r}; types: {', '.join(QA_TYPES)}"
+    wh = rec["image_size"]
+    if not (isinstance(wh, list) and len(wh) == 2 and all(isinstance(v, int) and not isinstance(v, bool) and v > 0
+                                                          for v in wh)):
+        return f"record {rec['id']!r}: image_size must be [W, H] in positive pixels, got {wh!r}"
+    for key, kind in _OPTIONAL.items():
+        if key in rec and (not isinstance(rec[key], kind) or isinstance(rec[key], bool)):
+            return f"record {rec['id']!r}: {key} must be a {kind.__name__}, got {rec[key]!r}"
+    if not isinstance(rec["target"], dict):
+        return f"record {rec['id']!r}: target must be an object"
+    bad = _target_problem(rec["type"], rec["target"])
+    return bad and f"record {rec['id']!r}: target {bad}"
 
 
 def iter_records(out: Path) -> Iterator[dict[str, Any]]:
-    """Every record of `out/qa/*.jsonl`; a malformed line raises InputError naming file and line."""
+    """Every record of `out/qa/*.jsonl`; a malformed line or a record id given twice raises InputError naming
+    file and line."""
+    seen: set[str] = set()
     for path in qa_files(out):
+        if not path.is_file():
+            raise InputError("not a file", path)
         for lineno, rec in iter_jsonl(path):
             if not isinstance(rec, dict) or not _RECORD_KEYS <= rec.keys():
                 raise InputError(f"line {lineno}: not a question-answer record (needs id, type, "
                                  "image_size, target)", path)
+            bad = record_problem(rec)
+            if bad is None and rec["id"] in seen:
+                bad = f"record id {rec['id']!r} appears twice"
+            if bad is not None:
+                raise InputError(f"line {lineno}: {bad}", path)
+            seen.add(rec["id"])
             yield rec
 
 
 def write_jsonl(path: Path, rows: Iterable[Any]) -> int:
-    """Write each row as one JSON line (ASCII-escaped) to `path`, creating its folder; returns how many."""
+    """Write each row as one JSON line (ASCII-escaped) to `path`, creating its folder, whole or not at all
+    (through a renamed temporary file); returns how many."""
     path.parent.mkdir(parents=True, exist_ok=True)
+    if path.is_dir():
+        raise InputError("is a folder, not a file to write", path)
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
     n = 0
-    with open(path, "w", encoding="utf-8") as f:
-        for row in rows:
-            f.write(json.dumps(row) + "\n")
-            n += 1
+    try:
+        with open(tmp, "w", encoding="utf-8") as f:
+            for row in rows:
+                f.write(json.dumps(row) + "\n")
+                n += 1
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
     return n
 
 
@@ -60,12 +148,12 @@ def read_predictions(path: Path) -> tuple[dict[str, Any], dict[str, int]]:
     """Predictions `{"id", "prediction"}` by id (the last line wins), and counts of skipped lines.
 
     A torn last line of a killed run and other non-JSON lines are counted as `malformed`, not fatal;
-    a file with lines but no readable prediction raises InputError.
+    an empty file, or one with lines but no readable prediction, raises InputError.
     """
     preds: dict[str, Any] = {}
     stats = {"lines": 0, "malformed": 0, "duplicates": 0}
     try:
-        f = open(path, encoding="utf-8", errors="replace")
+        f = open(path, encoding="utf-8-sig", errors="replace")
     except OSError as e:
         raise InputError(f"unreadable predictions ({e.strerror or e})", path) from None
     with f:
@@ -75,7 +163,7 @@ def read_predictions(path: Path) -> tuple[dict[str, Any], dict[str, int]]:
             stats["lines"] += 1
             try:
                 obj = json.loads(line)
-            except json.JSONDecodeError:
+            except (json.JSONDecodeError, RecursionError):
                 stats["malformed"] += 1
                 continue
             if not isinstance(obj, dict) or not isinstance(obj.get("id"), str) or "prediction" not in obj:
@@ -84,6 +172,8 @@ def read_predictions(path: Path) -> tuple[dict[str, Any], dict[str, int]]:
             if obj["id"] in preds:
                 stats["duplicates"] += 1
             preds[obj["id"]] = obj["prediction"]
-    if stats["lines"] and not preds:
+    if not stats["lines"]:
+        raise InputError('empty: no prediction lines (expected JSONL lines {"id": ..., "prediction": ...})', path)
+    if not preds:
         raise InputError('no prediction lines (expected JSONL lines {"id": ..., "prediction": ...})', path)
     return preds, stats

@@ -74,7 +74,8 @@ def score_predictions(records: Iterable[dict], predictions: dict[str, Any], coor
     """
     if coords is not None:
         check_dialect(coords)
-    with _cyclic_gc_paused():
+    # answers may hold any number (1e300): overflow inside the geometry scores 0, it must not print warnings
+    with _cyclic_gc_paused(), np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         return _score_all(records, predictions, coords)
 
 

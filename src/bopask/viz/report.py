@@ -7,9 +7,10 @@ same files.
 
 from __future__ import annotations
 
+import os
 import shutil
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -185,6 +186,9 @@ def _overlay_file(cfg: ReportConfig, record: Mapping, anchors: Mapping, dest: Pa
                   crop: tuple[int, int, int, int] | None = None) -> str:
     """Draw one record's overlay, crop it, write it under dest, and return its path relative to the report folder."""
     rgb = read_rgb(Path(cfg.out) / record["image"])
+    if [rgb.shape[1], rgb.shape[0]] != list(record["image_size"]):
+        raise InputError(f"image is {rgb.shape[1]}x{rgb.shape[0]}, record {record['id']} says "
+                         f"{record['image_size'][0]}x{record['image_size'][1]}", Path(cfg.out) / record["image"])
     try:
         img = draw_record(rgb, record, prediction_points=prediction_points, prediction_label=prediction_label,
                           anchors_px=anchors.get(frame_key(record)))
@@ -223,18 +227,37 @@ def _scored_card(cfg: ReportConfig, record: Mapping, scored: ScoredPredictions, 
 
 
 def write_report(cfg: ReportConfig) -> Path:
-    """Write OUT/report/index.html and its thumbnails; returns the path of index.html."""
+    """Write OUT/report/index.html and its thumbnails; returns the path of index.html.
+
+    The report is built in a temporary folder that replaces OUT/report only when whole, so bad input
+    met half-way (an unreadable image, a record that cannot be drawn) leaves the previous report as it was.
+    """
     out = Path(cfg.out)
     records = list(iter_records(out))
+    report_dir = out / REPORT_DIR
+    tmp = out / f".{REPORT_DIR}.tmp{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        _build_report(cfg, records, tmp)
+        if report_dir.is_dir():  # our own folder: stale thumbnails of an earlier run would linger
+            shutil.rmtree(report_dir)
+        tmp.rename(report_dir)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return report_dir / "index.html"
+
+
+def _build_report(cfg: ReportConfig, records: list[dict], report_dir: Path) -> None:
+    """Write index.html, its thumbnails and (with predictions) the per-sample scores into report_dir."""
+    out = Path(cfg.out)
     manifest = read_json(out / "manifest.json") if (out / "manifest.json").is_file() else {}
     stats = dataset_stats(records)
     anchors = frame_anchors(records)
-    report_dir = out / REPORT_DIR
     img_dir = report_dir / THUMB_DIR
-    if img_dir.is_dir():  # our own folder: stale thumbnails of an earlier run would linger
-        shutil.rmtree(img_dir)
     img_dir.mkdir(parents=True)
     scored = None if cfg.predictions is None else score_for_report(out, cfg.predictions, report_dir, cfg.coords)
+    if scored is not None:  # where the per-sample file will be once the folder is in place
+        scored = replace(scored, metrics={**scored.metrics, "per_sample": str(out / REPORT_DIR / PER_SAMPLE_FILE)})
     gallery = []
     for r in select_gallery(records, cfg.per_type, cfg.seed):
         if scored is None:
@@ -248,6 +271,4 @@ def write_report(cfg: ReportConfig) -> Path:
                  for t, ids in scored.worst(cfg.worst).items()}
     page = ReportPage(title=f"bopask report — {out.resolve().name}", summary=stats.summary(), manifest=manifest, plots=dataset_plots(stats),
                       gallery=gallery, scores=None if scored is None else scored.metrics, worst=worst)
-    index = report_dir / "index.html"
-    index.write_text(render_page(page), encoding="utf-8")
-    return index
+    (report_dir / "index.html").write_text(render_page(page), encoding="utf-8")

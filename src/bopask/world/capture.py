@@ -57,6 +57,7 @@ def capture_layout(capture: Capture, seed: int = 0, cfg: PlaneConfig | None = No
     scene_cam = voxel_down(depth_to_cloud(capture.depth_m, capture.K)[0], VOXEL_M)
     view = View(0, capture.K, capture.width, capture.height, T_wc, gt_idx_of, None)
     meta = {"world": est.to_json(), "residual_m": est.residual_m, "inliers": est.inliers,
-            "camera_height_m": est.camera_height_m, "objects_without_depth": skipped}
+            "camera_height_m": est.camera_height_m, "objects_without_depth": skipped,
+            "depth_path": capture.depth_path}
     return Layout(f"capture/{capture.path.name}", objects, [view], transform_points(T_wc, scene_cam),
                   est.source, meta)
