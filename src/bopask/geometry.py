@@ -119,6 +119,9 @@ def is_rotation(R: np.ndarray, tol: float = 1e-3) -> bool:
     """True when R (3, 3) is a proper rotation: singular values within tol of 1, determinant > 0."""
     if R.shape != (3, 3) or not np.all(np.isfinite(R)):
         return False
+    # ||RᵀR − I||_F <= tol(2 − tol) bounds every singular value within tol of 1: no SVD needed then.
+    if np.linalg.norm(R.T @ R - np.eye(3)) <= tol * (2 - tol):
+        return bool(np.linalg.det(R) > 0)
     sv = np.linalg.svd(R, compute_uv=False)
     return bool(np.all(np.abs(sv - 1.0) <= tol) and np.linalg.det(R) > 0)
 

@@ -7,6 +7,7 @@ masks are optional (BOP test splits ship no GT). Each scene's JSON files are par
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from dataclasses import dataclass
@@ -201,21 +202,22 @@ def _gt_info(e: object, path: Path, what: str) -> GtInfo:
     size (or bop_toolkit's [-1, -1, -1, -1] for no pixel), its counts non-negative integers and visib_fract
     in [0, 1]."""
     try:
-        boxes = [json_numbers(e[k], 4) for k in ("bbox_obj", "bbox_visib")]  # type: ignore[index]
-        counts = json_numbers([e[k] for k in ("px_count_all", "px_count_valid", "px_count_visib")], 3)  # type: ignore[index]
-        visib = json_numbers(e["visib_fract"], 1)[0]  # type: ignore[index]
+        # Plain lists of floats: a frame's few entries are checked far faster without numpy.
+        boxes = [json_numbers(e[k], 4).tolist() for k in ("bbox_obj", "bbox_visib")]  # type: ignore[index]
+        counts = json_numbers([e[k] for k in ("px_count_all", "px_count_valid", "px_count_visib")], 3).tolist()  # type: ignore[index]
+        visib = float(json_numbers(e["visib_fract"], 1)[0])  # type: ignore[index]
     except (KeyError, TypeError, ValueError):
         raise InputError(f"{what}: malformed entry (needs bbox_obj, bbox_visib, px_count_*, visib_fract numbers)",
                          path) from None
     for name, b in zip(("bbox_obj", "bbox_visib"), boxes, strict=True):
-        if not np.all(np.isfinite(b)) or np.any(b != np.round(b)) or not (np.all(b[2:] >= 0) or np.all(b == -1)):
-            raise InputError(f"{what}: {name} must be [x, y, w, h] integers with w, h >= 0, got {b.tolist()}", path)
-    if np.any(counts < 0) or np.any(counts != np.round(counts)):
-        raise InputError(f"{what}: px_count_* must be non-negative integers, got {counts.tolist()}", path)
+        if not all(math.isfinite(x) and x == round(x) for x in b) or not (min(b[2:]) >= 0 or all(x == -1 for x in b)):
+            raise InputError(f"{what}: {name} must be [x, y, w, h] integers with w, h >= 0, got {b}", path)
+    if not all(math.isfinite(c) and c >= 0 and c == round(c) for c in counts):
+        raise InputError(f"{what}: px_count_* must be non-negative integers, got {counts}", path)
     if not 0 <= visib <= 1:
         raise InputError(f"{what}: visib_fract must lie in [0, 1], got {visib}", path)
     bo, bv = (tuple(int(x) for x in b) for b in boxes)
-    return GtInfo(bo, bv, int(counts[0]), int(counts[1]), int(counts[2]), float(visib))  # type: ignore[arg-type]
+    return GtInfo(bo, bv, int(counts[0]), int(counts[1]), int(counts[2]), visib)  # type: ignore[arg-type]
 
 
 def _parse_Rt(R_raw: object, t_raw: object, path: Path, what: str) -> np.ndarray:
@@ -243,6 +245,7 @@ class Scene:
         self.dir = scene_dir
         self.scene_id = int(scene_dir.name)
         self.sensor = sensor
+        self._frames: dict[int, Frame] = {}
 
     def _json_path(self, stem: str) -> Path:
         return self.dir / f"{with_sensor(stem, self.sensor)}.json"
@@ -312,7 +315,13 @@ class Scene:
         return [int(g["obj_id"]) for g in self._gt_raw.get(str(im_id), [])]
 
     def frame(self, im_id: int) -> Frame:
-        """Frame `im_id` with camera, instances, and the paths of its images."""
+        """Frame `im_id` with camera, instances, and the paths of its images (parsed and checked once: the
+        Frame holds no pixels, and forked workers inherit the frames their parent has read)."""
+        if im_id not in self._frames:
+            self._frames[im_id] = self._parse_frame(im_id)
+        return self._frames[im_id]
+
+    def _parse_frame(self, im_id: int) -> Frame:
         cam_path = self._json_path("scene_camera")
         c = self._camera_raw.get(str(im_id))
         if c is None:

@@ -51,6 +51,9 @@ def read_json(path: Path) -> Any:
 def json_numbers(raw: object, n: int) -> np.ndarray:
     """`n` JSON numbers (a flat or nested list, row-major) as float64 (n,); ValueError when any leaf is not an
     int or float (strings, booleans and null are not numbers) or the count differs."""
+    if isinstance(raw, list) and len(raw) == n and all(type(x) is float or type(x) is int for x in raw):
+        return np.array(raw, float)  # the common flat case (bool is not int here: type(True) is bool)
+
     def leaves(x: object) -> list[float]:
         if isinstance(x, list | tuple):
             return [v for e in x for v in leaves(e)]
