@@ -200,11 +200,12 @@ SKIP: dict[str, tuple[Callable[[Path], None], str]] = {
 }
 
 
-@pytest.mark.parametrize("case", sorted(SKIP))
-def test_generate_skips_frame(base_tree: Path, tmp_path: Path, capsys: pytest.CaptureFixture, case: str) -> None:
+def assert_frame1_skipped(base_tree: Path, tmp_path: Path, capsys: pytest.CaptureFixture,
+                          breaker: Callable[[Path], object], why: str) -> None:
+    """generate on a copy of the tree broken by `breaker`: exit 0, frame 1 alone skipped (one counted row whose
+    one-line reason holds `why`), questions for frame 0 only, no temporary file left."""
     root = tmp_path / "ds"
     shutil.copytree(base_tree, root)
-    breaker, why = SKIP[case]
     breaker(root)
     out = tmp_path / "out"
     r = cli(capsys, "generate", root, "--out", out, *FAST)
@@ -219,6 +220,11 @@ def test_generate_skips_frame(base_tree: Path, tmp_path: Path, capsys: pytest.Ca
     assert m["run"]["frames_skipped"] == 1
     recs = read_qa(out)
     assert recs and {r_["im_id"] for r_ in recs} == {0}
+
+
+@pytest.mark.parametrize("case", sorted(SKIP))
+def test_generate_skips_frame(base_tree: Path, tmp_path: Path, capsys: pytest.CaptureFixture, case: str) -> None:
+    assert_frame1_skipped(base_tree, tmp_path, capsys, *SKIP[case])
 
 
 @pytest.mark.parametrize(("name", "skipped"), [("scene_gt.json", [(1, 0), (1, 1)]), ("scene_camera.json", [(1, None)])])

@@ -21,9 +21,9 @@ from tests.test_badinput_corpus import (
     SCENE,
     _edit,
     assert_exit2,
+    assert_frame1_skipped,
     base_tree,
     cli,
-    no_temporaries,
     read_qa,
 )
 
@@ -177,19 +177,7 @@ SKIP: dict[str, tuple[Callable[[Path], None], str]] = {
 
 @pytest.mark.parametrize("case", sorted(SKIP))
 def test_generate_skips_frame_more(base_tree: Path, tmp_path: Path, capsys: pytest.CaptureFixture, case: str) -> None:
-    root = tmp_path / "ds"
-    shutil.copytree(base_tree, root)
-    breaker, why = SKIP[case]
-    breaker(root)
-    out = tmp_path / "out"
-    r = cli(capsys, "generate", root, "--out", out, *FAST)
-    assert r.code == 0, r.err[-2000:]
-    assert "Traceback" not in r.err + r.out
-    no_temporaries(out)
-    rows = json.loads((out / "manifest.json").read_text())["skipped"]["frames"]
-    assert [(s.get("scene_id"), s.get("im_id")) for s in rows] == [(0, 1)], rows
-    assert why in rows[0]["reason"], rows[0]
-    assert {r_["im_id"] for r_ in read_qa(out)} == {0}
+    assert_frame1_skipped(base_tree, tmp_path, capsys, *SKIP[case])
 
 
 @pytest.mark.parametrize(("case", "name"), [("cam_t_m2c strings", "scene_gt.json"),
