@@ -79,8 +79,6 @@ CAPTURE: dict[str, tuple[Callable[[Path], None], str, str]] = {
                         "camera.json", "depth_scale"),
     "depth_scale true": (lambda c: _camera(c, depth_scale=True), "camera.json", "depth_scale"),
     "depth_scale 1e300": (lambda c: _camera(c, depth_scale=1e300), "camera.json", "depth_scale"),
-    "rgb 16-bit gray": (lambda c: _png(c / "rgb.png", (_arr(c, "rgb.png")[..., 0].astype(np.uint16) * 257)),
-                        "rgb.png", "16"),
     "rgb 1x1": (lambda c: _png(c / "rgb.png", np.zeros((1, 1, 3), np.uint8)), "rgb.png", "1x1"),
     "rgb EXIF-rotated jpg": (_exif_rotated_jpg, "rgb.jpg", "120x160"),
     "rgb too large to decode": (lambda c: _png(c / "rgb.png", np.zeros((12000, 16000), np.uint8)), "rgb.png", "large"),
@@ -145,6 +143,7 @@ ACCEPTED: dict[str, Callable[[Path], None]] = {
     "camera.json with a BOM": lambda c: (c / "camera.json").write_bytes(b"\xef\xbb\xbf" + (c / "camera.json").read_bytes()),
     "rgb RGBA": lambda c: _png(c / "rgb.png", np.dstack([_arr(c, "rgb.png"), np.full((120, 160), 255, np.uint8)])),
     "rgb palette": lambda c: Image.open(c / "rgb.png").convert("P").save(c / "rgb.png"),
+    "rgb 16-bit gray": lambda c: _png(c / "rgb.png", (_arr(c, "rgb.png")[..., 0].astype(np.uint16) * 257)),
     "rgb CMYK jpg": lambda c: (Image.open(c / "rgb.png").convert("CMYK").save(c / "rgb.jpg"), (c / "rgb.png").unlink()),
     "depth.npy with a few NaN and inf": lambda c: _npy(c, np.where(np.arange(160) < 5, np.nan, _depth_m(c)).astype(np.float32)),
     "depth.npy float16": lambda c: _npy(c, _depth_m(c).astype(np.float16)),
@@ -301,7 +300,8 @@ def _run(command: str, out: Path, tmp: Path, capsys: pytest.CaptureFixture):
 
 
 @pytest.mark.parametrize(("command", "case"), [(c, k) for c in ("score", "export", "report") for k in sorted(DATASET)]
-                         + [(c, k) for c in ("export", "report") for k in sorted(IMAGES)])
+                         + [(c, k) for c in ("export", "report") for k in sorted(IMAGES)
+                            if (c, k) != ("report", "images 16-bit")])  # a report shows them scaled (to_uint8)
 def test_dataset_commands_refuse(generated: Path, tmp_path: Path, capsys: pytest.CaptureFixture,
                                  command: str, case: str) -> None:
     out = tmp_path / "out"
@@ -325,3 +325,18 @@ def test_report_keeps_previous_report_on_bad_input(generated: Path, tmp_path: Pa
     assert_exit2(cli(capsys, "report", out, "--json"), last.name)
     assert {p.relative_to(out): p.read_bytes() for p in (out / "report").rglob("*") if p.is_file()} == before
     no_temporaries(out)
+
+
+@pytest.mark.parametrize("case", ["rgb 16-bit gray", "jpeg named rgb.png"])
+def test_ask_places_an_8bit_png(base_capture: Path, tmp_path: Path, capsys: pytest.CaptureFixture, case: str) -> None:
+    """`ask --out` writes the image its records name as a real 8-bit PNG, whatever the capture's file was."""
+    breakers = {"rgb 16-bit gray": ACCEPTED["rgb 16-bit gray"],
+                "jpeg named rgb.png": lambda c: Image.open(c / "rgb.png").save(c / "rgb.png", format="JPEG")}
+    cap = _broken(base_capture, tmp_path, breakers[case])
+    out = tmp_path / "out"
+    r = cli(capsys, "ask", cap, "--out", out)
+    assert r.code == 0, r.err
+    rel = {json.loads(line)["image"] for f in (out / "qa").glob("*.jsonl") for line in f.read_text().splitlines()}
+    assert len(rel) == 1
+    with Image.open(out / rel.pop()) as im:
+        assert (im.format, im.mode) == ("PNG", "RGB")

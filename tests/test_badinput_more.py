@@ -165,7 +165,6 @@ SKIP: dict[str, tuple[Callable[[Path], None], str]] = {
                                  "scene_gt_info.json"),
     "frame posed but without camera": (lambda r: _edit(r / SCENE / "scene_camera.json", lambda d: d.pop("1")),
                                        "no camera for image 1"),
-    "rgb 16-bit": (_rgb1_16bit, "16/32-bit"),
     "rgb a dangling symlink": (lambda r: _dangling(r / SCENE / "rgb" / "000001.png"), "000001.png: file not found"),
     "rgb a folder": (lambda r: _to_dir(r / SCENE / "rgb" / "000001.png"), "rgb/000001.png"),
     "depth a folder": (lambda r: _to_dir(r / SCENE / "depth" / "000001.png"), "depth/000001.png"),
@@ -254,3 +253,25 @@ def test_generate_bad_mesh_two_workers(base_tree: Path, tmp_path: Path, capsys: 
     out = tmp_path / "out"
     assert_exit2(cli(capsys, "generate", root, "--out", out, *FAST, "--workers", 2), "obj_000008.ply", out)
     assert not out.exists()
+
+
+def test_16bit_gray_rgb_is_scaled_and_placed_as_8bit(base_tree: Path, tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture) -> None:
+    """A 16-bit gray rgb image (industrial cameras) is used, not skipped: OUT holds the 8-bit RGB PNG the
+    questions were asked on, scaled so the brightest pixel is 255."""
+    root = tmp_path / "ds"
+    shutil.copytree(base_tree, root)
+    _rgb1_16bit(root)
+    src = np.asarray(Image.open(root / SCENE / "rgb" / "000001.png")).astype(np.float64)
+    out = tmp_path / "out"
+    r = cli(capsys, "generate", root, "--out", out, *FAST)
+    assert r.code == 0, r.err[-2000:]
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["skipped"]["frames"] == []
+    recs = [x for x in read_qa(out) if x["im_id"] == 1]
+    assert recs
+    with Image.open(out / recs[0]["image"]) as im:
+        assert (im.format, im.mode) == ("PNG", "RGB")
+        placed = np.asarray(im)
+    np.testing.assert_array_equal(placed[..., 0], np.round(src * 255 / src.max()).astype(np.uint8))
+    assert (placed[..., 0] == placed[..., 2]).all()

@@ -49,7 +49,7 @@ def tree_digest(out: Path) -> dict[str, str]:
 
 
 def _cfg(root: Path, out: Path, **kw) -> GenerateConfig:
-    return GenerateConfig(root=root, split="test", out=out, seed=3, types=TYPES, progress=False, **kw)
+    return GenerateConfig(root=root, split="test", out=out, seed=3, progress=False, **{"types": TYPES, **kw})
 
 
 def test_engines_and_workers_agree(many_layouts: Path, tmp_path: Path, monkeypatch) -> None:
@@ -63,26 +63,40 @@ def test_engines_and_workers_agree(many_layouts: Path, tmp_path: Path, monkeypat
     assert tree_digest(tmp_path / "ray") == base
 
 
-@pytest.mark.parametrize("workers", [1, 2])
-def test_kill_then_rerun_gives_uninterrupted_output(many_layouts: Path, tmp_path: Path, workers: int) -> None:
-    generate(_cfg(many_layouts, tmp_path / "ref"))
-    ref = tree_digest(tmp_path / "ref")
-    out = tmp_path / "killed"
-    cmd = [str(REPO / ".venv/bin/bopask"), "generate", str(many_layouts), "--split", "test", "--out", str(out),
-           "--seed", "3", "--types", ",".join(TYPES), "--no-progress", "--workers", str(workers)]
+def _kill_after_first_unit(root: Path, out: Path, types: tuple[str, ...], workers: int) -> bool:
+    """Run `bopask generate` and kill -9 its process group once its first unit is stored; True when some units
+    were still missing then (the run really was interrupted)."""
+    cmd = [str(REPO / ".venv/bin/bopask"), "generate", str(root), "--split", "test", "--out", str(out),
+           "--seed", "3", "--types", ",".join(types), "--no-progress", "--workers", str(workers)]
     p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     deadline = time.time() + 120
-    # Kill as soon as some, but not all, units are stored.
     while time.time() < deadline and p.poll() is None:
-        done = list((out / UNITS_DIR).glob("*__layout_*.json")) if (out / UNITS_DIR).is_dir() else []
-        if len(done) >= 2:
+        if (out / UNITS_DIR).is_dir() and any((out / UNITS_DIR).glob("*__layout_*.json")):
             break
-        time.sleep(0.05)
-    assert p.poll() is None, "the run finished before it could be killed"
+        time.sleep(0.002)
+    finished = p.poll() is not None
     os.killpg(p.pid, signal.SIGKILL)
     p.wait()
-    assert not (out / "manifest.json").exists()
-    m = generate(_cfg(many_layouts, out))
+    n_units = len(list((out / UNITS_DIR).glob("*__layout_*.json")))
+    return not finished and not (out / "manifest.json").exists() and n_units < len(_scene_ids(root))
+
+
+def _scene_ids(root: Path) -> list[int]:
+    return sorted(int(d.name) for d in (root / "test").iterdir() if d.is_dir())
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_kill_then_rerun_gives_uninterrupted_output(many_layouts: Path, tmp_path: Path, workers: int) -> None:
+    types = (*TYPES, "grasp", "trajectory")  # units of tens of ms: room for the kill
+    generate(_cfg(many_layouts, tmp_path / "ref", types=types))
+    ref = tree_digest(tmp_path / "ref")
+    for attempt in range(5):  # a kill can land too late on a fast machine: then try again, from scratch
+        out = tmp_path / f"killed{attempt}"
+        if _kill_after_first_unit(many_layouts, out, types, workers):
+            break
+    else:
+        pytest.fail("every run finished all its units before it could be killed")
+    m = generate(_cfg(many_layouts, out, types=types))
     assert m["run"]["units_resumed"] >= 1 and m["run"]["units_computed"] >= 1
     assert tree_digest(out) == ref
     assert not [q for q in out.rglob("*") if ".tmp" in q.name]

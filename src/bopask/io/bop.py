@@ -19,8 +19,8 @@ import numpy as np
 from bopask.errors import InputError
 from bopask.geometry import invert_T, is_rotation, make_T, project
 from bopask.io.images import (
+    HIGH_BIT_MODES,
     RGB_EXTS,
-    check_rgb_mode,
     image_header,
     int_key,
     json_numbers,
@@ -110,6 +110,7 @@ class Frame:
     scene_dir: Path
     rgb_path: Path
     depth_path: Path | None
+    rgb_8bit: bool = True  # False: a 16/32-bit gray image, which read_rgb scales and OUT holds as an 8-bit PNG
 
     @property
     def key(self) -> str:
@@ -337,7 +338,6 @@ class Scene:
         if rgb is None:
             raise InputError(f"no rgb or gray image for frame {im_id}", self._img_dir("rgb"))
         (W, H), mode = image_header(rgb)
-        check_rgb_mode(mode, rgb)
         depth = self._img_dir("depth") / f"{im_id:06d}.png"
         gt_path, info_path = self._json_path("scene_gt"), self._json_path("scene_gt_info")
         gts = self._gt_raw.get(str(im_id), [])
@@ -370,7 +370,7 @@ class Scene:
             insts.append(Instance(oid, k, T, gi))
         return Frame(self.dataset, self.split, self.scene_id, im_id, self.sensor,
                      Camera(K, W, H, depth_scale, T_cw), tuple(insts), self.dir, rgb,
-                     depth if present(depth) else None)
+                     depth if present(depth) else None, mode not in HIGH_BIT_MODES)
 
     def frames(self) -> list[Frame]:
         """Every frame of the scene, in image-id order."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import re
 from collections.abc import Iterator
@@ -115,14 +116,15 @@ def _image_errors(path: Path) -> Iterator[None]:
         raise InputError(f"unreadable image ({e.__class__.__name__})", path) from None
 
 
-# Pillow modes of 16/32-bit images: converting them to 8-bit RGB clips, so an rgb image in one is refused.
+# Pillow modes of 16/32-bit (gray) images: read_rgb scales them to 8 bits, and OUT holds 8-bit copies.
 HIGH_BIT_MODES = ("I", "I;16", "I;16B", "I;16L", "I;16N", "F")
 # Pillow modes of 8-bit images: a depth PNG in one is not BOP's 16-bit depth.
 LOW_BIT_MODES = ("1", "L", "P", "LA", "PA")
 
 
 def check_rgb_mode(mode: str, path: Path) -> None:
-    """InputError naming `path` when an rgb/gray image of Pillow mode `mode` is not 8 bits per channel."""
+    """InputError naming `path` when an image of Pillow mode `mode` is not 8 bits per channel (where only
+    8-bit images belong: a dataset's own OUT/images)."""
     if mode in HIGH_BIT_MODES:
         raise InputError(f"rgb image is {mode} (16/32-bit): expected 8 bits per channel", path)
 
@@ -148,13 +150,31 @@ def verify_image(path: Path, size: tuple[int, int] | None = None) -> None:
             im.load()
 
 
+def to_uint8(gray: np.ndarray) -> np.ndarray:
+    """A 16/32-bit gray image (H, W) as uint8, scaled so that its brightest pixel is 255: industrial cameras
+    fill anything from 10 to 16 of the bits, so a fixed shift would leave some images nearly black."""
+    a = np.nan_to_num(gray.astype(np.float64), nan=0.0, posinf=0.0, neginf=0.0).clip(min=0.0)
+    peak = float(a.max(initial=0.0))
+    return np.zeros(a.shape, np.uint8) if peak <= 0 else np.round(a * (255.0 / peak)).astype(np.uint8)
+
+
 def read_rgb(path: Path) -> np.ndarray:
-    """RGB image (H, W, 3) uint8; gray and palette images are converted, 16-bit ones refused."""
+    """RGB image (H, W, 3) uint8; gray and palette images are converted, 16/32-bit gray ones scaled
+    (`to_uint8`)."""
     im = _open(path)
-    check_rgb_mode(im.mode, path)
+    if im.mode in HIGH_BIT_MODES:
+        return np.repeat(to_uint8(np.asarray(im))[..., None], 3, axis=2)
     if im.mode != "RGB":
         im = im.convert("RGB")
     return np.asarray(im)
+
+
+def png_bytes(arr: np.ndarray) -> bytes:
+    """`write_png`'s bytes for uint8 (H, W[, 3]) or uint16 (H, W), deterministically (no metadata)."""
+    buf = io.BytesIO()
+    # Pillow infers "I;16" for uint16 (and rejects an explicit mode= since 11.3).
+    Image.fromarray(np.ascontiguousarray(arr)).save(buf, format="PNG", optimize=False, compress_level=6)
+    return buf.getvalue()
 
 
 def image_header(path: Path) -> tuple[tuple[int, int], str]:
@@ -219,6 +239,4 @@ def read_mask(path: Path) -> np.ndarray:
 def write_png(path: Path, arr: np.ndarray) -> None:
     """Write uint8 (H, W[, 3]) or uint16 (H, W) as PNG, deterministically (no metadata)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    # Pillow infers "I;16" for uint16 (and rejects an explicit mode= since 11.3).
-    im = Image.fromarray(np.ascontiguousarray(arr))
-    im.save(path, format="PNG", optimize=False, compress_level=6)
+    path.write_bytes(png_bytes(arr))

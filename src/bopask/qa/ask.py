@@ -4,12 +4,14 @@ from mask.png, named from labels.json)."""
 from __future__ import annotations
 
 import json
-import tempfile
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from PIL import Image
+
 from bopask.errors import InputError
+from bopask.io.images import HIGH_BIT_MODES, png_bytes
 from bopask.qa.config import GenerateConfig
 from bopask.qa.records import layout_records
 from bopask.scale.store import atomic_write_bytes, atomic_write_text
@@ -49,15 +51,12 @@ def _write_out(out: Path, cap: Capture, recs: list[dict], qa: GenerateConfig, me
     """OUT/images/..., OUT/qa/<type>.jsonl and OUT/manifest.json (last), each through a temporary file
     renamed into place, so an interrupted `ask` leaves no half-written file."""
     src = next(p for p in (cap.path / "rgb.png", cap.path / "rgb.jpg", cap.path / "rgb.jpeg") if p.is_file())
+    with Image.open(src) as im:
+        as_is = im.format == "PNG" and im.mode not in HIGH_BIT_MODES
     for rel in sorted({r["image"] for r in recs}):
-        if src.suffix == ".png":
-            atomic_write_bytes(out / rel, src.read_bytes())
-        else:  # records name a .png: re-encode the capture's JPEG
-            from bopask.io.images import write_png
-
-            with tempfile.TemporaryDirectory() as tmp:
-                write_png(Path(tmp) / "rgb.png", cap.rgb)
-                atomic_write_bytes(out / rel, (Path(tmp) / "rgb.png").read_bytes())
+        # Records name an 8-bit PNG: any other file (a JPEG, even one named .png; 16-bit gray) is re-encoded
+        # from the pixels the questions were asked on.
+        atomic_write_bytes(out / rel, src.read_bytes() if as_is else png_bytes(cap.rgb))
     for t in QA_TYPES:
         atomic_write_text(out / "qa" / f"{t}.jsonl", "".join(json.dumps(r) + "\n" for r in recs if r["type"] == t))
     counts = {t: sum(r["type"] == t for r in recs) for t in QA_TYPES}

@@ -26,10 +26,11 @@ from pathlib import Path
 from bopask import __version__
 from bopask.errors import FrameSkipped, InputError
 from bopask.io.bop import BopDataset, present, with_sensor
+from bopask.io.images import png_bytes, read_rgb
 from bopask.qa.config import GenerateConfig
 from bopask.qa.records import dataset_name, image_relpath, layout_records
 from bopask.scale.engine import EngineConfig, open_engine
-from bopask.scale.store import UnitStore, atomic_copy, atomic_write_text
+from bopask.scale.store import UnitStore, atomic_copy, atomic_write_bytes, atomic_write_text
 from bopask.score.formats import QA_TYPES
 
 # Options that do not change what is written.
@@ -139,14 +140,19 @@ def unit_job(cfg: GenerateConfig, unit: Unit) -> dict:
     layouts = scene_layouts(ds, cfg.split, unit.scene_id, cfg.layout_config(), frames=list(unit.frames), skipped=errs,
                             sensor=unit.sensor)
     name = dataset_name(ds, cfg)
-    recs, notes, images, lays = [], [], {}, []
+    recs, notes, images, lays, convert = [], [], {}, [], set()
     for lay in layouts:
         recs += layout_records(ds, lay, cfg, notes)
-        images |= {image_relpath(v, name, v.frame.split, v.frame.scene_id): str(v.frame.rgb_path)
-                   for v in lay.views if v.frame is not None}
+        for v in lay.views:
+            if v.frame is not None:
+                rel = image_relpath(v, name, v.frame.split, v.frame.scene_id)
+                images[rel] = str(v.frame.rgb_path)
+                if not v.frame.rgb_8bit:
+                    convert.add(rel)
         lays.append({"layout": lay.key, "frames": sorted(v.im_id for v in lay.views), "world_source": lay.world_source})
     notes = [n | _at(unit.sensor) for n in notes]
-    side = {"layouts": lays, "notes": notes, "images": images, "skipped": [_skip_row(e, unit.sensor) for e in errs]}
+    side = {"layouts": lays, "notes": notes, "images": images, "convert": sorted(convert),
+            "skipped": [_skip_row(e, unit.sensor) for e in errs]}
     return {"records": "".join(_dump_line(r) for r in recs), "side": side}
 
 
@@ -236,7 +242,7 @@ def _listed_frames(ds: BopDataset, cfg: GenerateConfig, scene_id: int, sensor: s
 
 def assemble(out: Path, results: list[dict], link_images: bool) -> dict:
     """Merge unit results into OUT/qa/<type>.jsonl (sorted), place images; returns counts and notes."""
-    recs, notes, layouts, images, skipped = [], [], [], {}, []
+    recs, notes, layouts, images, skipped, convert = [], [], [], {}, [], set()
     for res in results:
         side = res["side"]
         # split("\n"), not splitlines(): records keep non-ASCII text, and U+2028 inside a string is no line end;
@@ -244,12 +250,17 @@ def assemble(out: Path, results: list[dict], link_images: bool) -> dict:
         recs += [(json.loads(line), line) for line in res["records"].split("\n") if line]
         notes += side["notes"]
         images |= side["images"]
+        convert.update(side.get("convert", ()))
         layouts += side["layouts"]
         skipped += side["skipped"]
     recs.sort(key=lambda rl: (rl[0]["scene_id"], rl[0].get("sensor", ""), rl[0]["im_id"],
                               QA_TYPES.index(rl[0]["type"]), int(rl[0]["id"].rsplit("/", 1)[1])))
     for rel in sorted({r["image"] for r, _ in recs}):
-        atomic_copy(Path(images[rel]), out / rel, link=link_images)
+        if rel in convert:  # a 16/32-bit image: the 8-bit PNG the questions were asked on
+            if not (out / rel).exists():
+                atomic_write_bytes(out / rel, png_bytes(read_rgb(Path(images[rel]))))
+        else:
+            atomic_copy(Path(images[rel]), out / rel, link=link_images)
     qa = out / "qa"
     qa.mkdir(parents=True, exist_ok=True)
     counts = Counter(r["type"] for r, _ in recs)

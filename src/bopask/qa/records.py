@@ -59,7 +59,8 @@ def split_part(view: View, split: str) -> str:
 
 def image_relpath(view: View, dataset: str, split: str, scene_id: int) -> str:
     """Where a view's image lies under OUT: images/{dataset}/{split[_sensor]}/{scene:06d}/{im:06d}{ext}."""
-    ext = view.frame.rgb_path.suffix.lower() if view.frame is not None else ".png"
+    # A 16/32-bit image is placed as the 8-bit PNG the questions were asked on (`to_uint8`).
+    ext = view.frame.rgb_path.suffix.lower() if view.frame is not None and view.frame.rgb_8bit else ".png"
     return f"images/{dataset}/{split_part(view, split)}/{scene_id:06d}/{view.im_id:06d}{ext}"
 
 
