@@ -123,3 +123,11 @@ def test_forkserver_pool_where_fork_is_not_used(monkeypatch) -> None:
 
 def _parent_pid(_: int) -> int:
     return os.getppid()
+
+
+def test_no_more_worker_processes_than_units() -> None:
+    with open_engine(EngineConfig("local", 16)) as run:
+        results = run(_pid, range(3))
+        started = len(mp.active_children())
+        pids = {r for _, r in results}
+    assert started <= 3 and len(pids) <= 3

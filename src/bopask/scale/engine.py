@@ -165,12 +165,14 @@ class _LazyPool:
         if self.run is None:
             module = getattr(getattr(fn, "func", fn), "__module__", None)
             preload = [m for m in (module, *self.cfg.preload) if m and m != "__main__"]
-            n_threads = max(1, (os.cpu_count() or 1) // self.cfg.workers)
+            # A fork pool starts every process at once: no more of them than the first map has units.
+            n_workers = min(self.cfg.workers, len(units))
+            n_threads = max(1, (os.cpu_count() or 1) // n_workers)
             self.stack.enter_context(_threads_per_worker(n_threads))
             pool = self.stack.enter_context(ProcessPoolExecutor(
-                max_workers=self.cfg.workers, mp_context=_pool_context(preload),
+                max_workers=n_workers, mp_context=_pool_context(preload),
                 initializer=_limit_blas_threads, initargs=(n_threads,)))
-            self.run = _pool_map(pool, self.cfg.workers)
+            self.run = _pool_map(pool, n_workers)
         return self.run(fn, units)
 
 
