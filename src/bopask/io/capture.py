@@ -69,20 +69,18 @@ def is_capture_folder(path: Path) -> bool:
 
 @contextmanager
 def _reading(path: Path) -> Iterator[None]:
-    """Reading `path`: what the readers let through (an empty .npy's EOFError, which click would turn into
-    "aborted", an image too large to decode, a warning about lost values) becomes InputError naming it;
-    other warnings are silenced, since stderr holds one line at most."""
+    """Reading `path`: a warning about lost values or an image near Pillow's decompression-bomb limit becomes
+    InputError naming it (the readers themselves turn empty files and bombs into one); other warnings are
+    silenced, since stderr holds one line at most."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for category in (np.exceptions.ComplexWarning, RuntimeWarning, Image.DecompressionBombWarning):
+        for category in (RuntimeWarning, Image.DecompressionBombWarning):
             warnings.simplefilter("error", category)
         try:
             yield
-        except EOFError:
-            raise InputError("empty or truncated file", path) from None
-        except (Image.DecompressionBombError, Image.DecompressionBombWarning) as e:
+        except Image.DecompressionBombWarning as e:
             raise InputError(f"image too large to decode ({e})", path) from None
-        except (np.exceptions.ComplexWarning, RuntimeWarning) as e:
+        except RuntimeWarning as e:
             raise InputError(f"unusable values ({e})", path) from None
 
 
