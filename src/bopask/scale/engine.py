@@ -11,7 +11,7 @@ import multiprocessing as mp
 import os
 import sys
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
@@ -80,41 +80,6 @@ def _limit_blas_threads(n: int) -> None:
     threadpool_limits(n)
 
 
-def _pool_map(pool: Executor, workers: int) -> Mapper:
-    def run(fn: Callable[[Any], Any], units: Sequence[Any]) -> Iterator[tuple[int, Any]]:
-        if len(units) <= 1:
-            return _in_process(fn, units)
-        pending: dict[Future, int] = {}
-        it = iter(enumerate(units))
-        # Submitted now (a fork pool starts its processes at the first submit), two units in flight per
-        # worker: none waits for the parent to hand out the next.
-        for i, u in it:
-            pending[pool.submit(fn, u)] = i
-            if len(pending) >= 2 * workers:
-                break
-        return _drain(pool, fn, units, pending, it)
-    return run
-
-
-def _drain(pool: Executor, fn: Callable[[Any], Any], units: Sequence[Any], pending: dict[Future, int],
-           it: Iterator[tuple[int, Any]]) -> Iterator[tuple[int, Any]]:
-    """Yield results as they complete, submitting one more unit from `it` for each."""
-    while pending:
-        done, _ = wait(pending, return_when=FIRST_COMPLETED)
-        for f in sorted(done, key=pending.__getitem__):
-            i = pending.pop(f)
-            try:
-                res = f.result()
-            except BrokenProcessPool:
-                name = getattr(units[i], "id", units[i])
-                raise WorkerDied(f"a worker process died (killed or out of memory?) while running {name}; "
-                                 "the finished units are kept: rerun the same command to resume") from None
-            yield i, res
-            nxt = next(it, None)
-            if nxt is not None:
-                pending[pool.submit(fn, nxt[1])] = nxt[0]
-
-
 def _apply(fn: Callable[[Any], Any], unit: Any) -> Any:
     return fn(unit)
 
@@ -157,23 +122,51 @@ class _LazyPool:
     """A local process pool started at the first map of more than one unit (none for a resumed run)."""
 
     def __init__(self, cfg: EngineConfig, stack: ExitStack) -> None:
-        self.cfg, self.stack, self.run = cfg, stack, None
+        self.cfg, self.stack = cfg, stack
+        self.pool: ProcessPoolExecutor | None = None
+        self.workers = 0
 
     def __call__(self, fn: Callable[[Any], Any], units: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         if len(units) <= 1:
             return _in_process(fn, units)
-        if self.run is None:
+        if self.pool is None:
             module = getattr(getattr(fn, "func", fn), "__module__", None)
             preload = [m for m in (module, *self.cfg.preload) if m and m != "__main__"]
             # A fork pool starts every process at once: no more of them than the first map has units.
-            n_workers = min(self.cfg.workers, len(units))
-            n_threads = max(1, (os.cpu_count() or 1) // n_workers)
+            self.workers = min(self.cfg.workers, len(units))
+            n_threads = max(1, (os.cpu_count() or 1) // self.workers)
             self.stack.enter_context(_threads_per_worker(n_threads))
-            pool = self.stack.enter_context(ProcessPoolExecutor(
-                max_workers=n_workers, mp_context=_pool_context(preload),
+            self.pool = self.stack.enter_context(ProcessPoolExecutor(
+                max_workers=self.workers, mp_context=_pool_context(preload),
                 initializer=_limit_blas_threads, initargs=(n_threads,)))
-            self.run = _pool_map(pool, n_workers)
-        return self.run(fn, units)
+        pending: dict[Future, int] = {}
+        it = iter(enumerate(units))
+        # Submitted now (a fork pool starts its processes at the first submit), two units in flight per
+        # worker: none waits for the parent to hand out the next.
+        for i, u in it:
+            pending[self.pool.submit(fn, u)] = i
+            if len(pending) >= 2 * self.workers:
+                break
+        return self._drain(fn, units, pending, it)
+
+    def _drain(self, fn: Callable[[Any], Any], units: Sequence[Any], pending: dict[Future, int],
+               it: Iterator[tuple[int, Any]]) -> Iterator[tuple[int, Any]]:
+        """Yield results as they complete, submitting one more unit from `it` for each."""
+        assert self.pool is not None
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for f in sorted(done, key=pending.__getitem__):
+                i = pending.pop(f)
+                try:
+                    res = f.result()
+                except BrokenProcessPool:
+                    name = getattr(units[i], "id", units[i])
+                    raise WorkerDied(f"a worker process died (killed or out of memory?) while running {name}; "
+                                     "the finished units are kept: rerun the same command to resume") from None
+                yield i, res
+                nxt = next(it, None)
+                if nxt is not None:
+                    pending[self.pool.submit(fn, nxt[1])] = nxt[0]
 
 
 @contextmanager
