@@ -37,7 +37,7 @@ from bopask.score.formats import QA_TYPES
 _NEUTRAL = ("out", "progress", "link_images", "llm_cache", "engine", "workers", "address", "overwrite")
 
 
-# What a unit imports (open3d, trimesh, scipy, the planners): loaded once in the worker pool's server.
+# What a unit imports (open3d, trimesh, scipy, the planners): preloaded by a forkserver pool (off Linux).
 _UNIT_MODULES = ("bopask.world.layouts", "bopask.qa.records", "bopask.grasp.api", "bopask.plan.api")
 
 
@@ -69,7 +69,7 @@ class Unit:
 
 @lru_cache(maxsize=4)
 def _dataset(root: str, name: str | None, cache_dir: str | None = None) -> BopDataset:
-    # One reader per worker process, so scene JSON and models are parsed once per process.
+    # One reader per process (forked workers inherit the parent's), so scenes and models are parsed once.
     return BopDataset(root, name=name, cache_dir=cache_dir)
 
 
@@ -95,11 +95,13 @@ def _objects_shown(ds: BopDataset, cfg: GenerateConfig, unit: Unit) -> list[int]
     return [o for im in unit.frames for o in sc.gt_obj_ids(im) if has_model(ds.models, o)]
 
 
-def load_meshes(ds: BopDataset, cfg: GenerateConfig, units: list[Unit]) -> None:
+def load_meshes(ds: BopDataset, cfg: GenerateConfig, units: list[Unit]) -> dict[Unit, list[int]]:
     """Read every mesh the units show, so a malformed PLY is bad input before OUT is touched (forked
-    workers then inherit the parsed meshes)."""
-    for o in sorted({o for u in units for o in _objects_shown(ds, cfg, u)}):
+    workers then inherit the parsed meshes); returns what each unit shows (`_objects_shown`)."""
+    shown = {u: _objects_shown(ds, cfg, u) for u in units}
+    for o in sorted({o for objs in shown.values() for o in objs}):
         ds.models.get(o)
+    return shown
 
 
 def run_job(cfg: GenerateConfig, job: int | Unit) -> dict | int:
@@ -107,12 +109,12 @@ def run_job(cfg: GenerateConfig, job: int | Unit) -> dict | int:
     return warm_job(cfg, job) if isinstance(job, int) else unit_job(cfg, job)
 
 
-def parallel_jobs(ds: BopDataset, cfg: GenerateConfig, units: list[Unit]) -> list[int | Unit]:
+def parallel_jobs(cfg: GenerateConfig, units: list[Unit], shown: dict[Unit, list[int]]) -> list[int | Unit]:
     """The jobs of a parallel run, in the order to hand them out: the models whose grasp candidates the units
     need (once for the whole dataset, in the order the units first need them), then the units, most object
     instances first so that the last to finish are small and the workers end together. A unit needing a
-    model a worker is still computing waits for it (`_model_cached`); the output does not depend on order."""
-    shown = {u: _objects_shown(ds, cfg, u) for u in units}
+    model a worker is still computing waits for it (`_model_cached`); the output does not depend on order.
+    shown: what each unit shows (`load_meshes`)."""
     units = sorted(units, key=lambda u: -len(shown[u]))
     warm = {o: None for u in units for o in shown[u]} if {"grasp", "rearrangement"} & set(cfg.types) else {}
     return [*warm, *units]
@@ -301,11 +303,11 @@ def generate(cfg: GenerateConfig) -> dict:
         ds.scene(cfg.split, s)  # raises InputError naming the valid scenes
     # Planned before OUT is touched, so bad input leaves no output folder behind.
     units, skipped, requested = plan_units(ds, cfg, scene_ids)
-    load_meshes(ds, cfg, units)
+    shown = load_meshes(ds, cfg, units)
     out = Path(cfg.out)
     fresh = not out.exists()
     try:
-        return _write(ds, cfg, units, skipped, requested, scene_ids, t0)
+        return _write(ds, cfg, shown, skipped, requested, scene_ids, t0)
     except InputError:
         # Bad input found only while units ran: a run that created OUT leaves none of it behind.
         if fresh:
@@ -313,11 +315,13 @@ def generate(cfg: GenerateConfig) -> dict:
         raise
 
 
-def _write(ds: BopDataset, cfg: GenerateConfig, units: list[Unit], skipped: list[dict], requested: int,
+def _write(ds: BopDataset, cfg: GenerateConfig, shown: dict[Unit, list[int]], skipped: list[dict], requested: int,
            scene_ids: list[int], t0: float) -> dict:
-    """Run the units not stored yet, assemble OUT and write its manifest; returns the manifest."""
+    """Run the units (the keys of `shown`, with what each shows) not stored yet, assemble OUT and write its
+    manifest; returns the manifest."""
     from tqdm import tqdm
 
+    units = list(shown)
     out = Path(cfg.out)
     store = UnitStore(out)
     h = config_hash(cfg)
@@ -332,7 +336,7 @@ def _write(ds: BopDataset, cfg: GenerateConfig, units: list[Unit], skipped: list
     engine = EngineConfig(cfg.engine, cfg.workers, cfg.address, preload=_UNIT_MODULES)
     n_todo = sum(len(u.frames) for u in todo)
     parallel = (engine.engine == "ray" or engine.workers > 1) and len(todo) > 1
-    jobs: list[int | Unit] = parallel_jobs(ds, cfg, todo) if parallel else list(todo)
+    jobs: list[int | Unit] = parallel_jobs(cfg, todo, shown) if parallel else list(todo)
     with open_engine(engine) as run:
         results = run(partial(run_job, cfg), jobs)  # workers start here, before the progress bar's thread
         with tqdm(total=n_todo, desc="generate", unit="frame", file=sys.stderr, disable=not cfg.progress) as bar:
