@@ -2,11 +2,12 @@
 the figures a robot relies on, beside those of the code before issue 14 (main@86fbe5c, run from a
 temporary `git worktree` when git can make one).
 
-- grasps: objects with ≥ 1 grasp / objects an 80 mm gripper can hold (narrowest side of the eroded mask
-  core's footprint ≤ 80 mm); share of the top-5 grasps whose two contacts are on the object (within a few
-  pixels' footprint plus the erosion band of its eroded-core cloud, or hidden behind that core's surface
-  inside the mask) with the measured normal there within 35° of the closing axis; transparent objects (ClearGrasp, the union mask
-  split into its parts) flagged and not grasped;
+- grasps (counted by tests/helpers_real.grasp_records, as tests/test_real_grasps.py counts them): objects
+  with ≥ 1 grasp / objects an 80 mm gripper can hold (`holdable`: narrowest side of the eroded mask core's
+  footprint ≤ 75 mm, depth on its interior); share of the top-5 grasps whose two contacts are on the
+  object (within a few pixels' footprint plus the erosion band of its eroded-core cloud, or hidden behind
+  that core's surface inside the mask) with the measured normal there within 35° of the closing axis;
+  transparent objects (ClearGrasp, the union mask split into its parts) flagged and not grasped;
 - clouds: worst and median |extent − core extent| (core points on the table left out) of the object clouds (min-area box on the table, height);
 - world: up-vector error [deg] and camera-height error [mm] against a careful plane fit (RANSAC at 2.5 σ of
   the sensor's noise at that range on the table pixels, then least squares on its inliers, ClearGrasp on
@@ -28,16 +29,15 @@ from pathlib import Path
 
 import numpy as np
 from scipy import ndimage
-from scipy.spatial import cKDTree
 from tests.helpers_real import (
-    MAX_OPENING_M,
+    MIN_CORE_PX,
     angle_deg,
     careful_table_fit,
-    contact_ok,
     core_mask,
     core_world,
     extents,
     frames,
+    grasp_records,
     masked_instances,
     min_area_rect,
     transparent_capture,
@@ -54,9 +54,8 @@ def measure(root: Path = REAL) -> dict:
     from bopask.commands.grasps import GraspsConfig, grasps
     from bopask.commands.plan import PlanCommandConfig, plan_command
     from bopask.errors import BopaskError
-    from bopask.geometry import backproject, invert_T, transform_points
+    from bopask.geometry import invert_T, transform_points
     from bopask.io.capture import load_capture
-    from bopask.perception.cloud import estimate_normals
     from bopask.world.capture import capture_layout
 
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -93,31 +92,19 @@ def measure(root: Path = REAL) -> dict:
         inst = masked_instances(cap)
         if inst:
             res = grasps(GraspsConfig(folder, top=5))
-            by_id = {o["id"]: o for o in res["objects"]}
-            fx = cap.K[0, 0]
+            # The grasp figures take the table from the world frame under test, as the test does (one count).
+            for r in grasp_records(cap, T_wc, up_est, -float(up_est @ T_cw[:3, 3]), res["objects"]):
+                a["graspable"].append(int(r["holdable"]))
+                a["grasped"].append(int(r["holdable"] and r["grasps"] > 0))
+                a["contacts"] += [int(p) for p in r["passing"]]
             for iid, m in inst:
-                core = core_mask(m, cap.depth_m, fx)
-                if core.sum() < 20:
+                if core_mask(m, cap.depth_m, cap.K[0, 0]).sum() < MIN_CORE_PX:
                     continue
-                core_cam, _ = backproject(cap.depth_m, cap.K, core)
                 core_w = core_world(m, cap.depth_m, cap.K, T_wc)
-                size, axes = min_area_rect(core_w[:, :2])
-                ext_true = extents(core_w, axes)
-                graspable = bool(size[0] <= MAX_OPENING_M)
+                _, axes = min_area_rect(core_w[:, :2])
                 obj = next((o for o in layout.objects if o.obj_id == iid), None)
                 if obj is not None:
-                    a["ext_err_m"].append(float(np.abs(extents(obj.points_world, axes) - ext_true).max()))
-                got = by_id.get(iid, {"grasps": []})["grasps"]
-                a["graspable"].append(int(graspable))
-                a["grasped"].append(int(graspable and len(got) > 0))
-                nrm = estimate_normals(core_cam, k=20, radius=0.01)
-                tree = cKDTree(core_cam)
-                span = float(np.linalg.norm(ext_true))
-                for g in got[:5]:
-                    c = np.asarray(g["contacts_cam"])
-                    axis = c[1] - c[0]
-                    a["contacts"].append(int(all(contact_ok(c[k], axis, core_cam, nrm, tree, m, cap.depth_m, cap.K,
-                                                            n_t, d_t, span) for k in range(2))))
+                    a["ext_err_m"].append(float(np.abs(extents(obj.points_world, axes) - extents(core_w, axes)).max()))
             gt = folder / "gt.json"
             if gt.is_file():
                 centres = {o["id"]: np.asarray(o["t"]) for o in json.loads(gt.read_text())["objects"]}

@@ -11,7 +11,12 @@ from scipy import ndimage
 from scipy.spatial import ConvexHull, cKDTree
 
 MAX_OPENING_M = 0.08  # Franka Hand
+HOLD_MARGIN_M = 0.005  # an object a gripper can hold leaves its fingers this much of the stroke
 NORMAL_CONE_DEG = 35.0
+# A sensor sees an opaque surface nearly everywhere inside its mask (ClearGrasp's painted copies: 95%);
+# transparent, black or shiny ones leave a quarter or more empty (ClearGrasp's transparent: 71%).
+MIN_INTERIOR_DEPTH = 0.85
+MIN_CORE_PX = 20
 
 
 def frames(root: Path) -> list[tuple[str, Path]]:
@@ -135,6 +140,52 @@ def contact_ok(c_cam: np.ndarray, axis: np.ndarray, core_pts: np.ndarray, core_n
     d_obs = 0.0 if depth_m[vi, ui] <= 0 else core_pts[np.argmin(np.sum((uv - [u, v]) ** 2, 1)), 2]
     behind = d_obs <= 0 or (z >= d_obs - tol and z - d_obs <= span_m)
     return bool(above and behind)
+
+
+def holdable(mask: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_world_from_cam: np.ndarray
+             ) -> tuple[bool, float]:
+    """Whether an 80 mm parallel gripper can hold the object of mask (H, W) bool, and its narrowest horizontal
+    extent [m]: the short side of the min-area rectangle of its eroded core's footprint (core points on the
+    table left out) at most MAX_OPENING_M − HOLD_MARGIN_M, with depth on MIN_INTERIOR_DEPTH of the mask's
+    interior (the mask eroded as `core_mask`; else transparent, black or shiny) and MIN_CORE_PX core pixels."""
+    from bopask.perception.cloud import valid_depth
+
+    ok = mask & valid_depth(depth_m)
+    z = float(np.median(depth_m[ok])) if ok.any() else 1.0
+    interior = ndimage.binary_erosion(mask, iterations=erosion_px(z, K[0, 0]))
+    seen = float((interior & valid_depth(depth_m)).sum() / max(interior.sum(), 1))
+    core_w = core_world(mask, depth_m, K, T_world_from_cam)
+    if len(core_w) < MIN_CORE_PX or seen < MIN_INTERIOR_DEPTH:
+        return False, float(min_area_rect(core_w[:, :2])[0][0]) if len(core_w) >= 3 else 0.0
+    narrow = float(min_area_rect(core_w[:, :2])[0][0])
+    return narrow <= MAX_OPENING_M - HOLD_MARGIN_M, narrow
+
+
+def grasp_records(cap, T_world_from_cam: np.ndarray, n_tab: np.ndarray, d_tab: float, objects: list[dict]
+                  ) -> list[dict]:
+    """Per masked instance of a capture (`load_capture`): {"id", "holdable", "narrowest_m", "grasps" (how
+    many), "passing" (per top-5 grasp: both contacts pass `contact_ok`)}, from `grasps --json`'s objects
+    (list of dicts) and a table plane n_tab (3,), d_tab [m] in the camera frame (n·p + d = 0)."""
+    from bopask.geometry import backproject
+    from bopask.perception.cloud import estimate_normals
+
+    by_id = {o["id"]: o for o in objects}
+    out = []
+    for iid, m in masked_instances(cap):
+        can, narrow = holdable(m, cap.depth_m, cap.K, T_world_from_cam)
+        got = by_id.get(iid, {"grasps": []})["grasps"]
+        passing = []
+        if got:
+            core_cam, _ = backproject(cap.depth_m, cap.K, core_mask(m, cap.depth_m, cap.K[0, 0]))
+            span = float(np.linalg.norm(np.ptp(core_cam, 0))) if len(core_cam) else 0.0
+            nrm, tree = estimate_normals(core_cam, k=20, radius=0.01), cKDTree(core_cam)
+            for g in got[:5]:
+                c = np.asarray(g["contacts_cam"])
+                passing.append(all(contact_ok(c[k], c[1] - c[0], core_cam, nrm, tree, m, cap.depth_m, cap.K, n_tab,
+                                              d_tab, span) for k in range(2)))
+        out.append({"id": iid, "holdable": can, "narrowest_m": narrow, "grasps": len(got), "passing": passing,
+                    "reason": by_id.get(iid, {}).get("reason")})
+    return out
 
 
 def masked_instances(cap) -> list[tuple[int, np.ndarray]]:

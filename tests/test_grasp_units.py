@@ -145,3 +145,19 @@ def test_axis_from_normals_on_a_sliver_of_a_jar_and_not_on_a_box_face() -> None:
     assert np.linalg.norm(axis_from_normals(p, n) - c) < 0.002
     face = np.stack([np.full(300, 0.1), rng.uniform(-0.05, 0.05, 300), z], 1)
     assert axis_from_normals(face, np.tile([1.0, 0, 0], (300, 1)) + rng.normal(0, 0.02, (300, 3))) is None
+
+
+def test_seen_empty_carves_what_the_camera_saw_through() -> None:
+    """A camera 1 m above a table (depth 1.0 m everywhere, a hole of missing depth): a point 5 cm above the table
+    is in seen-empty space, one 2 mm above it (within the noise) and one under the hole are not."""
+    from bopask.geometry import invert_T, make_T
+    from bopask.grasp.single_view import seen_empty
+
+    K = np.array([[500.0, 0, 50], [0, 500.0, 50], [0, 0, 1]])
+    depth = np.ones((100, 100))
+    depth[40:60, 70:90] = 0  # missing
+    R = np.diag([1.0, -1.0, -1.0])  # camera looking down, world z up
+    T_world_from_cam = make_T(R, np.array([0.0, 0.0, 1.0]))
+    u_hole = 80
+    pts = np.array([[0.0, 0.0, 0.05], [0.0, 0.0, 0.002], [(u_hole - 50) * 0.95 / 500, 0.0, 0.05]])
+    assert seen_empty(pts, depth, K, invert_T(T_world_from_cam)).tolist() == [True, False, False]

@@ -1,62 +1,89 @@
-"""Grasps on real captures (../shared/data/real) against independent truths (tests/helpers_real.py): the
-mask's eroded core and the contact test of bench_real, at the level measured now (issue 14's targets,
-≥ 1 grasp per holdable object and ≥ 90% of top-5 passing, are not met on graspnet1b and gqcnn)."""
+"""Grasps on real captures (../shared/data/real) against independent truths (tests/helpers_real.py): which
+objects an 80 mm gripper can hold (`holdable`: the eroded mask core's narrowest side, depth on its interior)
+and the contact test of a grasp (`contact_ok`), counted once (`grasp_records`) for these tests and for
+bench/bench_real.py. Issue 14's targets per source: every holdable object gets >= 1 grasp, >= 90% of the
+top-5 grasps pass; where the code does not reach one yet the test is a strict xfail naming what remains."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy.spatial import cKDTree
 
 from bopask.commands.grasps import GraspsConfig, grasps
-from bopask.geometry import backproject, transform_points
+from bopask.geometry import invert_T, transform_points
 from bopask.io.capture import load_capture
-from bopask.perception.cloud import estimate_normals
 from bopask.world.capture import capture_world
-from helpers_real import (
-    MAX_OPENING_M,
-    contact_ok,
-    core_mask,
-    core_world,
-    erosion_px,
-    masked_instances,
-    min_area_rect,
-)
+from helpers_real import MAX_OPENING_M, core_world, erosion_px, frames, grasp_records, min_area_rect
+
+pytestmark = pytest.mark.slow
+
+MASKED = ("sixdof_graspnet_demo", "gqcnn_primesense", "graspnet1b_kinect")
+# Measured now (holdable objects without a grasp, and why): the strict xfails below name them.
+MISSING = {"sixdof_graspnet_demo": "mustard: side view, its front face fits a circle: completed as a 0.11 m "
+                                   "solid of revolution, too wide",
+           "gqcnn_primesense": "single_object_1: no antipodal pair on its completed cloud",
+           "graspnet1b_kinect": "5 of 8 without a grasp: banana and lying bottle (every candidate meets the table), "
+                                "cup and block (no antipodal pair on the revolution), bottle 39 (all collide)"}
+FAILING_TOP5 = {"graspnet1b_kinect": "7 of 8 pass: the toy elephant's best grasp has a contact off its surface"}
 
 
-def _one(real_root, capture: str, iid: int):
-    folder = real_root / capture
+def _records(real_root, folder):
     cap = load_capture(folder)
-    T_wc = capture_world(cap).T_world_from_cam
-    mask = dict(masked_instances(cap))[iid]
-    got = {o["id"]: o for o in grasps(GraspsConfig(folder, top=5))["objects"]}[iid]["grasps"]
-    return cap, np.asarray(T_wc), mask, got
+    T_wc = np.asarray(capture_world(cap).T_world_from_cam)
+    T_cw = invert_T(T_wc)
+    n_tab = T_cw[:3, 2]
+    res = grasps(GraspsConfig(folder, top=5))
+    return cap, T_wc, grasp_records(cap, T_wc, n_tab, -float(n_tab @ T_cw[:3, 3]), res["objects"]), res
 
 
-def _passing(cap, T_wc: np.ndarray, m: np.ndarray, got: list) -> list[bool]:
-    """Per top-5 grasp: both contacts pass the bench's contact test."""
-    core_cam, _ = backproject(cap.depth_m, cap.K, core_mask(m, cap.depth_m, cap.K[0, 0]))
-    span = float(np.linalg.norm(np.ptp(core_cam, 0)))
-    n_tab = np.linalg.inv(T_wc)[:3, 2]
-    d_tab = -float(n_tab @ np.linalg.inv(T_wc)[:3, 3])
-    nrm, tree = estimate_normals(core_cam, k=20, radius=0.01), cKDTree(core_cam)
-    return [all(contact_ok(c[k], c[1] - c[0], core_cam, nrm, tree, m, cap.depth_m, cap.K, n_tab, d_tab, span)
-                for k in range(2)) for c in (np.asarray(g["contacts_cam"]) for g in got[:5])]
+@pytest.fixture(scope="module")
+def per_source(real_root):
+    """source → list of `grasp_records` rows (with the capture's name) over its masked captures."""
+    out: dict[str, list[dict]] = {}
+    for source, folder in frames(real_root):
+        if source in MASKED:
+            _, _, rec, _ = _records(real_root, folder)
+            out.setdefault(source, []).extend({**r, "capture": folder.name} for r in rec)
+    return out
 
 
-def test_sixdof_cheezit_top5_contacts_on_the_box(real_root):
-    """6-DOF GraspNet's Cheez-It box: held, and every top-5 grasp's two contacts pass the bench's contact
-    test (measured 3 grasps, 3/3 pass)."""
-    cap, T_wc, m, got = _one(real_root, "sixdof_graspnet_demo/cheezit", 1)
-    assert got
-    assert all(_passing(cap, T_wc, m, got)), got
+def _xfail_unless_met(request, table: dict, source: str) -> None:
+    if source in table:
+        request.applymarker(pytest.mark.xfail(strict=True, reason=table[source]))
+
+
+@pytest.mark.parametrize("source", MASKED)
+def test_every_holdable_object_gets_a_grasp(per_source, source, request):
+    _xfail_unless_met(request, MISSING, source)
+    rows = [r for r in per_source[source] if r["holdable"]]
+    assert rows, f"no holdable object in {source}"
+    missing = [(r["capture"], r["id"], round(r["narrowest_m"], 3), r["reason"]) for r in rows if r["grasps"] == 0]
+    assert not missing, missing
+
+
+@pytest.mark.parametrize("source", MASKED)
+def test_top5_contacts_pass(per_source, source, request):
+    _xfail_unless_met(request, FAILING_TOP5, source)
+    ok = [p for r in per_source[source] for p in r["passing"]]
+    assert ok, f"no grasp in {source}"
+    assert np.mean(ok) >= 0.9, (sum(ok), len(ok), [(r["capture"], r["id"], r["passing"]) for r in per_source[source]
+                                                    if not all(r["passing"])])
+
+
+def test_objects_without_a_grasp_say_why(per_source):
+    """Every masked object left without a grasp carries a one-line reason."""
+    rows = [r for rs in per_source.values() for r in rs if r["grasps"] == 0]
+    assert all(isinstance(r["reason"], str) and r["reason"] and "\n" not in r["reason"] for r in rows), rows
 
 
 def test_graspnet1b_box_best_grasp_closes_across_its_narrow_side(real_root):
     """GraspNet-1Billion's box (id 1): the best grasp closes horizontally across the box's narrow side
     (the eroded core's narrow side plus the erosion on both sides, to 5 mm), its contacts just outside the
-    core's footprint (on the walls, within 1 cm in plan) and below its top; it and most of the top 5 pass
-    the bench's contact test (measured 4 grasps, 3 pass)."""
-    cap, T_wc, m, got = _one(real_root, "graspnet1b_kinect/example_0000", 1)
+    core's footprint (on the walls, within 1 cm in plan) and below its top; all of the top 5 pass."""
+    cap, T_wc, rec, res = _records(real_root, real_root / "graspnet1b_kinect" / "example_0000")
+    m = cap.instance_mask == 1
+    got = {o["id"]: o for o in res["objects"]}[1]["grasps"]
     core_w = core_world(m, cap.depth_m, cap.K, T_wc)
     size, _ = min_area_rect(core_w[:, :2])
     z_med = float(np.median(cap.depth_m[m & (cap.depth_m > 0)]))
@@ -68,5 +95,4 @@ def test_graspnet1b_box_best_grasp_closes_across_its_narrow_side(real_root):
     assert abs(np.linalg.norm(c_w[1] - c_w[0]) - (size[0] + 2 * erosion_m)) < 0.005
     assert np.all(cKDTree(core_w[:, :2]).query(c_w[:, :2])[0] < 0.01)
     assert np.all(c_w[:, 2] < core_w[:, 2].max())
-    ok = _passing(cap, T_wc, m, got)
-    assert ok[0] and sum(ok) >= 3, ok
+    assert all({r["id"]: r for r in rec}[1]["passing"])

@@ -11,6 +11,7 @@ import hashlib
 import io
 from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
+from functools import partial
 
 import numpy as np
 import trimesh
@@ -22,7 +23,7 @@ from bopask.grasp.gripper import FRANKA_HAND, Gripper, gripper_boxes
 from bopask.grasp.mesh_collision import MeshCollider
 from bopask.grasp.nms import nms, suppressed
 from bopask.grasp.sampler import GraspSet, SamplerParams, edge_flags, sample_grasps
-from bopask.grasp.single_view import complete_object
+from bopask.grasp.single_view import complete_object, seen_empty
 from bopask.grasp.types import Grasp
 from bopask.io.atomic import atomic_write_bytes, file_lock
 from bopask.io.models import ObjectModel
@@ -123,6 +124,32 @@ def _viewpoint(layout: Layout) -> np.ndarray | None:
     return layout.views[0].T_world_from_cam[:3, 3] if layout.views else None
 
 
+def _trusted_depth(layout: Layout, obj: SceneObject) -> np.ndarray:
+    """The capture's depth (H, W) [m] with a capture object's mask border (the mask grown by 2 px, less its core
+    eroded by `border_px`) given its core's nearest pixel's depth: border pixels mix the object with what is
+    behind it, so a hidden point is checked against the object's own trusted surface there."""
+    from scipy import ndimage
+
+    from bopask.perception.cloud import border_px, flying_pixels, valid_depth
+
+    depth = layout.meta["depth_m"]
+    inst = layout.meta.get("instance_mask")
+    if inst is None or obj.points_world is None or len(obj.points_world) == 0:
+        return depth
+    view = layout.views[0]
+    mask = inst == obj.obj_id
+    z = float(np.median(transform_points(view.T_cam_from_world, obj.points_world)[:, 2]))
+    core = ndimage.binary_erosion(mask, iterations=border_px(z, float(view.K[0, 0]), np.inf))
+    core &= valid_depth(depth) & ~flying_pixels(depth)
+    if not core.any():
+        return depth
+    band = ndimage.binary_dilation(mask, iterations=2) & ~core
+    _, (iv, iu) = ndimage.distance_transform_edt(~core, return_indices=True)
+    out = depth.copy()
+    out[band] = depth[iv[band], iu[band]]
+    return out
+
+
 def _capture_cloud(layout: Layout, obj: SceneObject):
     """Observed + completed cloud of a mesh-less object, cached in layout.meta per object key."""
     cache = layout.meta.setdefault("grasp_clouds", {})
@@ -130,7 +157,12 @@ def _capture_cloud(layout: Layout, obj: SceneObject):
         vp = _viewpoint(layout)
         if vp is None:
             vp = obj.points_world.mean(0) + [0, 0, 1.0]  # no view: assume a camera above
-        cache[obj.key] = complete_object(obj.points_world, vp)
+        carve = None
+        if layout.views and layout.meta.get("depth_m") is not None:
+            view = layout.views[0]
+            carve = partial(seen_empty, depth_m=_trusted_depth(layout, obj), K=view.K,
+                            T_cam_from_world=view.T_cam_from_world)
+        cache[obj.key] = complete_object(obj.points_world, vp, seen_empty_fn=carve)
     return cache[obj.key]
 
 
@@ -162,7 +194,7 @@ def _local_grasps(layout: Layout, obj: SceneObject, gripper: Gripper, cfg: Grasp
     edge = edge_flags(cloud.points, cloud.normals, EDGE_RADIUS_M, EDGE_ANGLE_DEG)
     supported = np.ones(len(cloud.points), bool) if cloud.supported is None else cloud.supported
     gs = sample_grasps(cloud.points, cloud.normals, gripper, params, np.random.default_rng([cfg.seed, obj.obj_id]),
-                       pair_points=~edge & supported, edge_points=edge)
+                       pair_points=~edge & supported, edge_points=edge, floor_z_m=cfg.table_clearance_m)
     # A finger closing on a guessed wall that no measurement pins down may close on nothing.
     near = cKDTree(cloud.points).query(gs.contacts.reshape(-1, 3))[1].reshape(-1, 2) if len(gs) else np.zeros((0, 2), int)
     return gs.take(np.flatnonzero(supported[near].all(1)))
@@ -265,7 +297,8 @@ def _obstacle_tree(layout: Layout, obj: SceneObject, cfg: GraspConfig) -> tuple[
         cloud = _capture_cloud(layout, obj)
         pts = cloud.points
         vp = _viewpoint(layout)
-        guessed = cloud.supported is not None and not cloud.supported.all()  # a fitted axis needs no shadow
+        # A prism's hidden back is a guess, measured support or not; a fitted axis needs no shadow.
+        guessed = cloud.primitive == "prism" or (cloud.supported is not None and not cloud.supported.all())
         if guessed and vp is not None and obj.points_world is not None and len(obj.points_world):
             extent = min(float(np.ptp(pts[:, :2], axis=0).max()), cfg.shadow_m) if len(pts) else cfg.shadow_m
             shadow = shadow_points(obj.points_world, vp, extent, SHADOW_STEP_M)
@@ -356,7 +389,36 @@ def _scene_cloud_hits(layout: Layout, obj_index: int, T: np.ndarray, width_m: np
         tree = _cloud_tree(layout, obj, cfg)[1]
         if tree is not None:
             pts = pts[tree.query(pts)[0] > OWN_POINTS_M]
+        band = _silhouette_band(layout, obj)
+        if band is not None and len(pts):
+            uv = np.round(layout.views[0].project_world(pts))
+            H, W = band.shape
+            inside = np.all(np.isfinite(uv), axis=1) & (uv[:, 0] >= 0) & (uv[:, 0] < W) & (uv[:, 1] >= 0) & (uv[:, 1] < H)
+            own = np.zeros(len(pts), bool)
+            own[inside] = band[uv[inside, 1].astype(int), uv[inside, 0].astype(int)]
+            pts = pts[~own]
     return box_hits(T, gripper.opening_m(width_m), pts, gripper).any(1)
+
+
+def _silhouette_band(layout: Layout, obj: SceneObject) -> np.ndarray | None:
+    """(H, W) bool: a capture object's mask grown by twice the border its robust cloud drops (`border_px`
+    at its range): there real depth mixes the object with what lies behind it (masks a few pixels off, depth
+    smoothed across the edge), so scene points there are the object's smeared edge, not an obstacle. None
+    without an instance mask. Cached in layout.meta."""
+    from scipy import ndimage
+
+    from bopask.perception.cloud import border_px
+
+    inst = layout.meta.get("instance_mask")
+    if inst is None or not layout.views or obj.points_world is None or len(obj.points_world) == 0:
+        return None
+    cache = layout.meta.setdefault("grasp_silhouette_bands", {})
+    if obj.key not in cache:
+        view = layout.views[0]
+        z = float(np.median(transform_points(view.T_cam_from_world, obj.points_world)[:, 2]))
+        r = 2 * border_px(z, float(view.K[0, 0]), np.inf)
+        cache[obj.key] = ndimage.binary_dilation(inst == obj.obj_id, iterations=r)
+    return cache[obj.key]
 
 
 def unreliable_depth(layout: Layout, obj_index: int) -> str | None:

@@ -136,7 +136,7 @@ def _may_reach(T_frame_from_grasp: np.ndarray, points32: np.ndarray, gripper: Gr
 
 
 def close_fingers(T_frame_from_grasp: np.ndarray, opening_m: np.ndarray, points: np.ndarray,
-                  normals: np.ndarray, gripper: Gripper, min_depth_m: float, max_depth_m: float,
+                  normals: np.ndarray, gripper: Gripper, min_depth_m: float, max_depth_m: float | np.ndarray,
                   check_normals: np.ndarray | None = None, edge_points: np.ndarray | None = None) -> Closure:
     """Close the fingers of G grasps over one object's points (N, 3) and unit normals (N, 3) [m].
 
@@ -146,7 +146,8 @@ def close_fingers(T_frame_from_grasp: np.ndarray, opening_m: np.ndarray, points:
 
     T_frame_from_grasp (G, 4, 4) has its origin at the sampled contacts' midpoint; opening_m (G,).
     Each hand moves in along z as deep as the palm allows (the fingertips end up to max_depth_m beyond
-    that midpoint) and is rejected when it cannot reach min_depth_m.
+    that midpoint; max_depth_m: one for all, or (G,) one per grasp) and is rejected when it cannot reach
+    min_depth_m.
     """
     G = len(T_frame_from_grasp)
     points32 = points.astype(np.float32)
@@ -173,7 +174,8 @@ def close_fingers(T_frame_from_grasp: np.ndarray, opening_m: np.ndarray, points:
         ax, ay = np.abs(lx), np.abs(ly)
         # Deepest approach: the palm and corridor stop at the object's nearest point in their footprint.
         z_near = _unmasked((lz + FAR_M * ~_behind(ax, ay, g)).min(1))
-        depth = np.minimum(max_depth_m, L + z_near - 1e-3).astype(np.float32)
+        cap = max_depth_m if np.isscalar(max_depth_m) else np.asarray(max_depth_m, np.float32)[sl]
+        depth = np.minimum(cap, L + z_near - 1e-3).astype(np.float32)
         lz = lz - depth[:, None]
         slab = (ay <= hw) & (lz >= -L) & (lz <= 0)
         between = slab & (ax < half[:, None])

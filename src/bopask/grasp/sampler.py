@@ -10,6 +10,7 @@ from scipy.spatial import cKDTree
 
 from bopask.grasp.antipodal import antipodal_pairs, fibonacci_hemisphere
 from bopask.grasp.closing import close_fingers
+from bopask.grasp.collision import lowest_z
 from bopask.grasp.force_closure import cone_margin
 from bopask.grasp.frames import frames_around_axes
 from bopask.grasp.gripper import Gripper
@@ -82,13 +83,16 @@ def edge_flags(points: np.ndarray, normals: np.ndarray, radius_m: float, angle_d
 
 def sample_grasps(points: np.ndarray, normals: np.ndarray, gripper: Gripper, params: SamplerParams,
                   rng: np.random.Generator, pair_points: np.ndarray | None = None,
-                  check_normals: np.ndarray | None = None, edge_points: np.ndarray | None = None) -> GraspSet:
+                  check_normals: np.ndarray | None = None, edge_points: np.ndarray | None = None,
+                  floor_z_m: float | None = None) -> GraspSet:
     """Force-closure, self-collision-free grasps on one object.
 
     points, normals: (N, 3) [m] and unit outward normals of the object (what the fingers close on);
     pair_points: optional (N,) bool, the points allowed as sampled contacts (default all);
     check_normals: optional (N, 3) finer-scale normals the contacts must also pass the cone test with;
-    edge_points: optional (N,) bool, points at an edge, where no finger may make contact.
+    edge_points: optional (N,) bool, points at an edge, where no finger may make contact;
+    floor_z_m: optional height [m] (points in a z-up frame) that no part of the gripper may go below (the
+    table): each hand moves in no deeper than keeps it above, so that a low object is pinched near its base.
     """
     sel = np.ones(len(points), bool) if pair_points is None else pair_points
     pairs, _, _ = antipodal_pairs(points[sel], normals[sel], fibonacci_hemisphere(params.n_axes),
@@ -97,8 +101,17 @@ def sample_grasps(points: np.ndarray, normals: np.ndarray, gripper: Gripper, par
                                   average=params.average_pair)
     T, pair = frames_around_axes(pairs, params.n_approaches)
     width0 = np.linalg.norm(pairs[:, 1] - pairs[:, 0], axis=1)[pair]
+    max_depth: float | np.ndarray = params.max_depth_m
+    if floor_z_m is not None and len(T):
+        # Moving in by d along the approach z lowers the gripper's lowest corner by d·(−z_z).
+        down = -T[:, 2, 2]
+        room = lowest_z(T, gripper.opening_m(width0), gripper) - floor_z_m
+        max_depth = np.where(down > 1e-6, room / np.maximum(down, 1e-6), params.max_depth_m)
+        max_depth = np.minimum(params.max_depth_m, max_depth)
+        keep = np.flatnonzero(max_depth >= params.min_depth_m)
+        T, pair, width0, max_depth = T[keep], pair[keep], width0[keep], max_depth[keep]
     cl = close_fingers(T, gripper.opening_m(width0), points, normals, gripper, params.min_depth_m,
-                      params.max_depth_m, check_normals, edge_points)
+                      max_depth, check_normals, edge_points)
     # Every normal of both contact patches must lie in its friction cone: an edge contact fails.
     margin = cone_margin(cl.cone_cos, params.mu)
     score = contact_scores(cl.contacts, cl.normals, cl.T_frame_from_grasp[:, :3, 0], margin)

@@ -7,20 +7,28 @@ The hidden side is hypothesised from a fitted primitive: a surface of revolution
 when the sides fit one (cans, bottles, jars, bowls standing on the table; from the points' circle, or
 from their normals when only a sliver is seen), otherwise the vertical prism over the object's
 footprint (boxes, and anything else standing on its base), whose hidden walls count as supported only
-where the measured top face reaches them. The world is z-up with the table at z = 0.
+where the measured footprint reaches them. Hypothesised points where the camera saw through (in front of
+the nearest surface it measured along their ray) are dropped: that space is empty. The world is z-up with
+the table at z = 0.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import minimum_filter
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
-from bopask.perception.cloud import voxel_down_normals
+from bopask.geometry import project, transform_points
+from bopask.perception.cloud import noise_sigma_m, voxel_down_normals
 
 MIN_Z_M = 0.003  # object points this close to the table are table or mask leakage
 SUPPORT_M = 0.008  # a hidden wall this close in plan to a measured point is where the measurement ends
+# Hidden walls stop this far below the local top: where a guessed wall meets the top face is an edge (rounded,
+# eroded by the mask, the top's height smoothed), no place for a finger pad.
+WALL_TOP_MARGIN_M = 0.006
 
 
 @dataclass(frozen=True)
@@ -141,8 +149,9 @@ def revolve(points: np.ndarray, normals: np.ndarray, centre_xy: np.ndarray, step
 
 
 def prism_walls(points: np.ndarray, spacing_m: float, near_m: float = 0.015) -> tuple[np.ndarray, np.ndarray]:
-    """Vertical walls over the convex hull of the points' footprint, each as high as the highest point
-    within near_m [m] of it in plan, sampled every spacing_m [m]. Returns points (M, 3), normals (M, 3)."""
+    """Vertical walls over the convex hull of the points' footprint, each up to WALL_TOP_MARGIN_M below the
+    highest point within near_m [m] of it in plan, sampled every spacing_m [m]. Returns points (M, 3),
+    normals (M, 3)."""
     xy = points[:, :2]
     try:
         hull = ConvexHull(xy)
@@ -161,17 +170,50 @@ def prism_walls(points: np.ndarray, spacing_m: float, near_m: float = 0.015) -> 
     hits = tree.query_ball_point(base, near_m)
     top = np.array([points[h, 2].max() if h else points[:, 2].max() for h in hits])
     levels = np.arange(MIN_Z_M + spacing_m / 2, top.max() + 1e-9, spacing_m)
-    keep = levels[None, :] <= top[:, None]
+    keep = levels[None, :] <= top[:, None] - WALL_TOP_MARGIN_M
     bi, li = np.nonzero(keep)
     p = np.column_stack([base[bi], levels[li]])
     n = np.column_stack([out_n[e[bi]], np.zeros(len(bi))])
     return p, n
 
 
-def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float = 0.004) -> ObjectCloud:
+FREE_TOL_M = 0.005  # a hidden point this much (plus 3 σ of depth noise) in front of the depth seen is in empty space
+FREE_WINDOW_PX = 5  # ... the nearest depth over this window: at a silhouette, depth and mask disagree by a pixel or two
+
+
+def seen_empty(points_world: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_cam_from_world: np.ndarray
+               ) -> np.ndarray:
+    """(N,) bool: points (N, 3) [m, world] in space the camera saw through: in front, by FREE_TOL_M + 3 σ,
+    of the nearest valid depth (H, W) [m] within FREE_WINDOW_PX of their pixel (intrinsics K (3, 3)).
+    Points outside the image or over missing depth are not known to be empty."""
+    out = np.zeros(len(points_world), bool)
+    if len(points_world) == 0:
+        return out
+    p = transform_points(T_cam_from_world, points_world)
+    uv = np.round(project(p, K))
+    H, W = depth_m.shape
+    ok = (p[:, 2] > 0) & np.all(np.isfinite(uv), axis=1)
+    ok[ok] = (uv[ok, 0] >= 0) & (uv[ok, 0] < W) & (uv[ok, 1] >= 0) & (uv[ok, 1] < H)
+    if not ok.any():
+        return out
+    u, v = uv[ok, 0].astype(int), uv[ok, 1].astype(int)
+    r = FREE_WINDOW_PX // 2
+    lo_u, hi_u, lo_v, hi_v = max(0, u.min() - r), min(W, u.max() + r + 1), max(0, v.min() - r), min(H, v.max() + r + 1)
+    crop = depth_m[lo_v:hi_v, lo_u:hi_u]
+    near = minimum_filter(np.where(np.isfinite(crop) & (crop > 0), crop, np.inf), size=FREE_WINDOW_PX)
+    z_seen = near[v - lo_v, u - lo_u]
+    known = np.isfinite(z_seen)
+    z_seen = np.where(known, z_seen, 0.0)
+    out[ok] = known & (p[ok, 2] < z_seen - FREE_TOL_M - 3 * noise_sigma_m(z_seen))
+    return out
+
+
+def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float = 0.004,
+                    seen_empty_fn: Callable[[np.ndarray], np.ndarray] | None = None) -> ObjectCloud:
     """An object's observed points (N, 3) [m, world] with reliable normals, plus the hidden side of the
-    fitted primitive wherever no reliable measurement is near or the surface faces away from the camera.
-    viewpoint: the camera centre (3,) in the world frame."""
+    fitted primitive wherever no reliable measurement is near or the surface faces away from the camera,
+    and not where `seen_empty_fn` (world points (M, 3) → (M,) bool, e.g. `seen_empty`) says the camera saw
+    through. viewpoint: the camera centre (3,) in the world frame."""
     pts = points[points[:, 2] > MIN_Z_M]
     n, ok = local_normals(pts, viewpoint)
     obs_p, obs_n = pts[ok], n[ok]
@@ -189,21 +231,32 @@ def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float 
         facing_away = np.einsum("ij,ij->i", hid_n, viewpoint - hid_p) < 0
         far = cKDTree(obs_p).query(hid_p)[0] > 2 * spacing_m if len(obs_p) else np.ones(len(hid_p), bool)
         sel = (facing_away | far) & (hid_p[:, 2] > MIN_Z_M)
+        if seen_empty_fn is not None and sel.any():
+            sel[sel] = ~seen_empty_fn(hid_p[sel])
         hid_p, hid_n = voxel_down_normals(hid_p[sel], hid_n[sel], spacing_m)
     supported = np.ones(len(hid_p), bool)
     if primitive == "prism":
-        supported = prism_support(hid_p, obs_p, obs_n)
+        supported = prism_support(hid_p, obs_p, obs_n, pts, n)
     P = np.concatenate([obs_p, hid_p])
     Nn = np.concatenate([obs_n, hid_n])
     observed = np.concatenate([np.ones(len(obs_p), bool), np.zeros(len(hid_p), bool)])
     return ObjectCloud(P, Nn, observed, primitive, np.concatenate([np.ones(len(obs_p), bool), supported]))
 
 
-def prism_support(hidden: np.ndarray, obs_p: np.ndarray, obs_n: np.ndarray, near_m: float = SUPPORT_M) -> np.ndarray:
-    """(M,) bool: hidden prism-wall points (M, 3) [m] that the measurements pin down: within near_m in plan
-    of a measured upward-facing point (obs_p, obs_n (K, 3)): the top face's far edge marks the back wall,
-    while a hull edge spanning unseen space (behind a round object, or an occluded top) has none near it."""
+def prism_support(hidden: np.ndarray, obs_p: np.ndarray, obs_n: np.ndarray, points: np.ndarray,
+                  normals: np.ndarray, near_m: float = SUPPORT_M) -> np.ndarray:
+    """(M,) bool: hidden prism-wall points (M, 3) [m] that the measurements pin down, within near_m in plan of
+    either a reliable upward-facing point (obs_p, obs_n (K, 3)): the top face's far edge marks the back wall;
+    or of a measured side point (points, normals (N, 3), reliable or not: a side seen at a grazing angle
+    counts) at most near_m above or below it: the side was measured out to that wall at that height. A hull
+    edge spanning unseen space (behind a round object, or an occluded top) has neither near it."""
+    out = np.zeros(len(hidden), bool)
+    if len(hidden) == 0:
+        return out
     top = obs_n[:, 2] > 0.9 if len(obs_n) else np.zeros(0, bool)
-    if len(hidden) == 0 or not top.any():
-        return np.zeros(len(hidden), bool)
-    return cKDTree(obs_p[top, :2]).query(hidden[:, :2])[0] <= near_m
+    if top.any():
+        out |= cKDTree(obs_p[top, :2]).query(hidden[:, :2])[0] <= near_m
+    side = normals[:, 2] <= 0.9
+    if side.any():
+        out |= cKDTree(points[side]).query(hidden, distance_upper_bound=near_m * np.sqrt(2), p=np.inf)[0] <= near_m
+    return out

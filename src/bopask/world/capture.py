@@ -78,7 +78,7 @@ def _describe_unlabelled(capture: Capture, objects: list[SceneObject]) -> None:
 
 def capture_layout(capture: Capture, seed: int = 0, cfg: PlaneConfig | None = None) -> Layout:
     """One-view Layout of a capture; without a mask.png its objects are segmented (none found: no objects,
-    but a world frame all the same). meta["instance_mask"] holds the mask used, meta["mask_source"] whence.
+    but a world frame all the same). meta["instance_mask"] holds the mask used, meta["mask_source"] whence, meta["depth_m"] the depth (H, W) [m].
 
     Raises InputError when no support plane is found, or when mask.png is given but none of its
     instances has MIN_OBJECT_POINTS valid depth points.
@@ -118,6 +118,6 @@ def capture_layout(capture: Capture, seed: int = 0, cfg: PlaneConfig | None = No
     meta = {"world": est.to_json(), "residual_m": est.residual_m, "inliers": est.inliers,
             "camera_height_m": est.camera_height_m, "objects_without_depth": skipped,
             "depth_path": capture.depth_path, "mask_source": capture.mask_source,
-            "instance_mask": capture.instance_mask, "object_depth": depth_info, "unreliable_depth": unreliable}
+            "instance_mask": capture.instance_mask, "depth_m": capture.depth_m, "object_depth": depth_info, "unreliable_depth": unreliable}
     return Layout(f"capture/{capture.path.name}", objects, [view], transform_points(T_wc, scene_cam),
                   est.source, meta)
