@@ -13,7 +13,7 @@ def _scene():
     from bopask.geometry import make_T
     from bopask.io.models import ModelInfo, ObjectModel
     from bopask.scene import Layout, SceneObject
-    from bopask.sim.scene import build_scene
+    from bopask.sim.build import build_scene
 
     def model(mesh: trimesh.Trimesh, obj_id: int) -> ObjectModel:
         v = np.asarray(mesh.vertices, float)

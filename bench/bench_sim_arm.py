@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -15,17 +16,17 @@ SCENES, OBJECTS = 10, 6
 
 
 def main() -> None:
-    from bopask.sim.arm import panda_urdf
+    from bopask.sim.panda import panda_urdf
 
     if panda_urdf() is None:
         print("skipped: the Panda model needs the `pybullet` package")
         return
     from bopask.geometry import make_T
     from bopask.grasp.api import object_grasps
-    from bopask.sim.arm import Q_HOME
+    from bopask.sim.build import build_scene
     from bopask.sim.config import SimConfig
     from bopask.sim.evaluate import dataset_layouts
-    from bopask.sim.scene import build_scene
+    from bopask.sim.panda import Q_HOME
     from bopask.sim.trial import grasp_trial
     from bopask.synth import SynthConfig, synth
 
@@ -39,7 +40,7 @@ def main() -> None:
         root = Path(tmp) / "synth"
         synth(SynthConfig(out=root, scenes=SCENES, frames=1, objects=OBJECTS, seed=5))
         for layout in dataset_layouts(root, "test"):
-            scenes = {arm: build_scene(layout, cfg=cfg, arm=arm) for arm in secs}
+            scenes = {arm: build_scene(layout, cfg=replace(cfg, arm=arm)) for arm in secs}
             for i in range(len(layout.objects)):
                 grasps = object_grasps(layout, i)
                 if not grasps:
@@ -53,12 +54,12 @@ def main() -> None:
                 if "komo" in res:
                     komo_ok.append((res["komo"].success, res["komo"].reachable))
                 if not res["mink"].reachable or res["none"].success != res["mink"].success:
-                    p = (np.linalg.inv(scenes["mink"].arm.T_world_from_base) @ grasps[0].T_world_from_grasp)[:3]
+                    p = (np.linalg.inv(scenes["mink"].driver.T_world_from_base) @ grasps[0].T_world_from_grasp)[:3]
                     print(f"  {layout.key} #{i}: floating {res['none'].success}, arm {res['mink'].success}, "
                           f"reachable {res['mink'].reachable}; grasp at {np.round(p[:, 3], 2)} m from the base, "
                           f"approach {np.round(p[:, 2], 2)}")
-        ik = scenes["mink"].arm.ik
-        T_base = scenes["mink"].arm.T_world_from_base
+        ik = scenes["mink"].driver.ik
+        T_base = scenes["mink"].driver.T_world_from_base
     a = np.array(rows, bool)
     n = len(a)
     reach = a[:, 2]

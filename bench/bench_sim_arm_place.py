@@ -13,7 +13,7 @@ SCENES, OBJECTS = 6, 6
 
 
 def main() -> None:
-    from bopask.sim.arm import panda_urdf
+    from bopask.sim.panda import panda_urdf
 
     if panda_urdf() is None:
         print("skipped: the Panda model needs the `pybullet` package")
@@ -30,7 +30,7 @@ def main() -> None:
         for layout in dataset_layouts(root, "test"):
             for arm in res:
                 t = time.perf_counter()
-                res[arm] += [o for o in layout_place_outcomes(layout, SimConfig(), arm=arm) if o.planned]
+                res[arm] += [o for o in layout_place_outcomes(layout, SimConfig(arm=arm)) if o.planned]
                 secs[arm] += time.perf_counter() - t
     n = len(res["none"])
     print(f"{n} planned pick-and-place moves ({SCENES} synthetic scenes)")

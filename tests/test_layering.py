@@ -1,5 +1,6 @@
 """The package's import graph, read from the source of src/bopask (every `import`, also those inside
-functions): no module imports a layer above its own, and no modules import each other in a cycle.
+functions and under TYPE_CHECKING): no module imports a layer above its own, and no modules import each
+other in a cycle, across packages or inside one (sim/ had two until issue 16 split it).
 
 Layers, bottom up: io/geometry → perception/world/render → grasp/plan/relations → qa/answers/export/score
 → viz/sim → commands (predict, the model runs, sits with score).
@@ -25,13 +26,6 @@ LAYERS = [
     {"commands", "app", "cli", "__main__"},
 ]
 LAYER_OF = {area: i for i, areas in enumerate(LAYERS) for area in areas}
-
-# Cycles inside sim/ that issue 16's sim step removes; no other cycle, and none larger than these.
-KNOWN_CYCLES = [
-    {"bopask.sim.arm", "bopask.sim.ik", "bopask.sim.komo", "bopask.sim.scene"},
-    {"bopask.sim.arm_drive", "bopask.sim.hand", "bopask.sim.place", "bopask.sim.trial"},
-]
-
 
 def module_name(path: Path) -> str:
     parts = list(path.relative_to(SRC).with_suffix("").parts)
@@ -89,9 +83,22 @@ def test_no_upward_import() -> None:
 
 
 def test_no_import_cycle() -> None:
-    cycles = [c for c in strong_components(import_graph()) if len(c) > 1]
-    new = [sorted(c) for c in cycles if not any(c <= known for known in KNOWN_CYCLES)]
-    assert not new, f"import cycles: {new}"
+    cycles = [sorted(c) for c in strong_components(import_graph()) if len(c) > 1]
+    assert not cycles, f"import cycles: {cycles}"
+
+
+def test_sim_imports_bopask_at_module_top() -> None:
+    """sim/'s modules import one another (and the rest of bopask) at the top only: an import inside a
+    function is how its two former cycles were hidden."""
+    inner = []
+    for path in sorted((SRC / "bopask" / "sim").glob("*.py")):
+        tree = ast.parse(path.read_text(), str(path))
+        for fn in (n for n in ast.walk(tree) if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef)):
+            for node in ast.walk(fn):
+                names = ([node.module or ""] if isinstance(node, ast.ImportFrom)
+                         else [a.name for a in node.names] if isinstance(node, ast.Import) else [])
+                inner += [f"{path.name}:{node.lineno} {n}" for n in names if n.split(".")[0] == "bopask"]
+    assert not inner, "imports inside functions: " + ", ".join(inner)
 
 
 def test_the_walk_sees_imports_inside_functions() -> None:
@@ -104,3 +111,11 @@ def test_the_walk_sees_imports_inside_functions() -> None:
 def test_components_of_a_known_graph() -> None:
     g = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}, "e": set()}
     assert sorted(map(sorted, strong_components(g))) == [["a", "b", "c"], ["d"], ["e"]]
+
+
+def test_a_cycle_inside_one_package_is_found() -> None:
+    """Two sim modules importing each other (as sim.scene and sim.arm did, one of the imports inside a
+    function) are one component, though they share a package and a layer."""
+    g = {"bopask.sim.scene": {"bopask.sim.arm", "bopask.sim.config"}, "bopask.sim.arm": {"bopask.sim.scene"},
+         "bopask.sim.config": set()}
+    assert [sorted(c) for c in strong_components(g) if len(c) > 1] == [["bopask.sim.arm", "bopask.sim.scene"]]

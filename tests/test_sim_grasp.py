@@ -8,9 +8,9 @@ import trimesh
 
 pytest.importorskip("mujoco")
 
+from bopask.sim.build import build_scene  # noqa: E402
 from bopask.sim.config import SimConfig  # noqa: E402
 from bopask.sim.pieces import collision_pieces  # noqa: E402
-from bopask.sim.scene import build_scene  # noqa: E402
 from bopask.sim.trial import grasp_trial  # noqa: E402
 from helpers_sim import box_layout, top_grasp  # noqa: E402
 

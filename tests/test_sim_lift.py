@@ -99,7 +99,7 @@ def test_occluder_depth_is_kept_out_by_the_object_mask() -> None:
 
 def test_lifted_top_and_side_grasps_hold_in_physics() -> None:
     pytest.importorskip("mujoco")
-    from bopask.sim.scene import build_scene
+    from bopask.sim.build import build_scene
     from bopask.sim.trial import grasp_trial
 
     T_wc = camera_45deg()

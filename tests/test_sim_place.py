@@ -11,10 +11,10 @@ from bopask.scene import Layout, SceneObject
 
 pytest.importorskip("mujoco")
 
-from bopask.sim import hand  # noqa: E402
+from bopask.sim.build import build_scene  # noqa: E402
 from bopask.sim.config import SimConfig  # noqa: E402
 from bopask.sim.place import pick_and_place  # noqa: E402
-from bopask.sim.scene import build_scene  # noqa: E402
+from bopask.sim.scene import body_pose  # noqa: E402
 from helpers_sim import model_of, top_grasp  # noqa: E402
 
 
@@ -66,7 +66,7 @@ def test_a_bottle_set_into_a_bowl_is_lowered_onto_its_floor_and_stands() -> None
     r = pick_and_place(scene, 0, top_grasp((0.0, 0.0, top - 0.03), 0.03), path)
     assert r.grasped and r.success and r.knocked == (), r
     assert held(scene, 0) == 0  # let go, and standing upright on the bowl's floor, below its rim
-    z = transform_points(hand.body_pose(scene, scene.object_body_ids[0]), bottle.vertices_m)[:, 2]
+    z = transform_points(body_pose(scene, scene.object_body_ids[0]), bottle.vertices_m)[:, 2]
     assert z.min() < rim - 0.02 and z.max() - z.min() == pytest.approx(np.ptp(bottle.vertices_m[:, 2]), abs=0.005)
 
 
@@ -88,7 +88,7 @@ def test_a_box_carried_over_a_cone_is_set_down_beside_it_and_stands() -> None:
     assert r.success and r.grasped and not r.tipped and r.knocked == (), r
     assert r.error_m == pytest.approx(footprint_gap_m(scene, 0, 1)) and r.error_m < 0.05
     # It stands upright on the table after the trial (released over the tip, it would topple).
-    z = transform_points(hand.body_pose(scene, scene.object_body_ids[0]), box.model.vertices_m)[:, 2]
+    z = transform_points(body_pose(scene, scene.object_body_ids[0]), box.model.vertices_m)[:, 2]
     assert z.min() == pytest.approx(0.0, abs=0.003) and np.ptp(z) == pytest.approx(0.08, abs=0.003)
 
 

@@ -11,7 +11,7 @@ pytest.importorskip("mujoco")
 from bopask.geometry import make_T  # noqa: E402
 from bopask.grasp.types import Grasp  # noqa: E402
 from bopask.sim import shopping as S  # noqa: E402
-from bopask.sim.scene import build_scene  # noqa: E402
+from bopask.sim.build import build_scene  # noqa: E402
 
 
 def test_basket_slots_put_bottles_in_the_middle_and_the_rest_at_the_edges() -> None:

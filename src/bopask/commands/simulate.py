@@ -9,6 +9,7 @@ from pathlib import Path
 import typer
 
 from bopask.app import app, emit_json
+from bopask.sim.config import ArmKind
 
 simulate_app = typer.Typer(help="Execute grasps, pick-and-place paths and model answers in MuJoCo physics.",
                            no_args_is_help=True)
@@ -23,7 +24,7 @@ class SimulateGraspsConfig:
     max_objects: int | None = None  # stop after this many objects (whole layouts are kept)
     seed: int = 0  # the baseline's random candidates
     json: bool = False
-    arm: str = "none"  # none: floating hand; mink: a Panda arm driven by IK (komo: by KOMO, needs robotic)
+    arm: ArmKind = "none"  # none: floating hand; mink: a Panda arm driven by IK (komo: by KOMO, needs robotic)
     progress: bool = True  # progress on stderr, per scene
 
 
@@ -43,7 +44,7 @@ def simulate_grasps(cfg: SimulateGraspsConfig) -> dict:
         for k, layout in enumerate(dataset_layouts(cfg.root, cfg.split, cfg.seed)):
             if cfg.max_objects is not None and len(outcomes) >= cfg.max_objects:
                 break
-            outcomes += layout_outcomes(layout, SimConfig(), seed=cfg.seed + k, arm=cfg.arm)
+            outcomes += layout_outcomes(layout, SimConfig(arm=cfg.arm), seed=cfg.seed + k)
             bar.update()
     res = summarize(outcomes)
     if cfg.out is not None:
@@ -56,7 +57,7 @@ def simulate_grasps(cfg: SimulateGraspsConfig) -> dict:
 ARM_HELP = "none: the floating Franka hand; mink|komo: the hand on a Panda arm, joint paths by IK (mink) or KOMO (needs pybullet; komo: robotic)"
 
 
-def check_arm(arm: str) -> None:
+def check_arm(arm: ArmKind) -> None:
     """InputError unless the --arm choice is known and usable here (before any work is done)."""
     from bopask.sim.arm import require_arm
 
@@ -97,7 +98,7 @@ class SimulatePredictionsConfig:
     bop_root: Path | None = None  # default: the manifest's source.root
     reference: bool = False  # also execute each record's own target (the planned grasp or path)
     json: bool = False
-    arm: str = "none"  # as SimulateGraspsConfig.arm
+    arm: ArmKind = "none"  # as SimulateGraspsConfig.arm
     per_sample: Path | None = None  # JSONL, one line per executed record: id, type, lifted 3D answer, outcome, reason
     progress: bool = False  # progress bar on stderr
 
@@ -108,12 +109,13 @@ def simulate_predictions(cfg: SimulatePredictionsConfig) -> dict:
     from bopask.errors import InputError
     from bopask.score.run import ScoreConfig, score
     from bopask.sim.answers import EXECUTED_TYPES, execute_answers, read_jsonl, summarize_answers
+    from bopask.sim.config import SimConfig
 
     check_arm(cfg.arm)
     if cfg.per_sample is not None and cfg.per_sample.resolve() == cfg.predictions.resolve():
         raise InputError("--per-sample would overwrite the predictions it executes; give another file", cfg.per_sample)
     answers = {str(p.get("id")): p.get("prediction") for p in read_jsonl(cfg.predictions) if isinstance(p, dict)}
-    outcomes = execute_answers(cfg.out, answers, cfg.bop_root, reference=cfg.reference, arm=cfg.arm,
+    outcomes = execute_answers(cfg.out, answers, cfg.bop_root, SimConfig(arm=cfg.arm), reference=cfg.reference,
                                progress=cfg.progress)
     if cfg.per_sample is not None:
         cfg.per_sample.parent.mkdir(parents=True, exist_ok=True)
@@ -159,12 +161,13 @@ class SimulateShoppingConfig:
     items: int = 3  # 1–4: a bottle, a flat item, another, a second bottle
     episodes: int = 1
     json: bool = False
-    arm: str = "none"  # as SimulateGraspsConfig.arm
+    arm: ArmKind = "none"  # as SimulateGraspsConfig.arm
 
 
 def simulate_shopping(cfg: SimulateShoppingConfig) -> dict:
     """Pick-and-place success of the shopping scenario: shelves → basket → goal area, per item."""
     from bopask.errors import InputError
+    from bopask.sim.config import SimConfig
     from bopask.sim.shopping import run_shopping, summarize_shopping
 
     if not 1 <= cfg.items <= 4:
@@ -177,7 +180,7 @@ def simulate_shopping(cfg: SimulateShoppingConfig) -> dict:
     outcomes = []
     with Progress(cfg.episodes, "simulate shopping", "episode") as bar:
         for e in range(cfg.episodes):
-            outcomes += run_shopping(cfg.seed + e, cfg.items, arm=cfg.arm)
+            outcomes += run_shopping(cfg.seed + e, cfg.items, SimConfig(arm=cfg.arm))
             bar.update()
     return summarize_shopping(outcomes) | {"episodes": cfg.episodes, "seed": cfg.seed}
 

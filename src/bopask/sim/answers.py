@@ -6,21 +6,28 @@ import json
 from collections import Counter
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from bopask.answers.dialects import detect_dialect
+from bopask.answers.parse import parse_grasp, parse_points
+from bopask.answers.records import iter_records
 from bopask.errors import InputError
+from bopask.grasp.api import object_grasps
 from bopask.grasp.gripper import FRANKA_HAND
+from bopask.grasp.types import Grasp
 from bopask.io.bop import BopDataset
+from bopask.progress import Progress
+from bopask.qa.config import GenerateConfig
 from bopask.scene import Layout, View
+from bopask.sim.build import build_scene
 from bopask.sim.config import SimConfig
-
-if TYPE_CHECKING:
-    from bopask.grasp.types import Grasp
-    from bopask.sim.place import PlaceTrial
-    from bopask.sim.scene import SimScene
-    from bopask.world.layouts import LayoutConfig
+from bopask.sim.lift import lift_grasp_on_object, lift_path
+from bopask.sim.place import PlaceTrial, pick_and_place, plan_carry
+from bopask.sim.scene import SimScene
+from bopask.sim.trial import grasp_trial
+from bopask.world.layouts import LayoutConfig
+from bopask.world.resolve import FrameRef, LayoutResolver, view_of
 
 EXECUTED_TYPES = ("grasp", "trajectory")
 PATH_HEIGHT_M = 0.20  # a path whose objects are unknown is lifted to this height above the table
@@ -83,8 +90,6 @@ def bop_root_of(out: Path, manifest: dict, bop_root: Path | None) -> Path:
 
 def layout_config_of(manifest: dict) -> LayoutConfig:
     """The LayoutConfig `generate` built the dataset's layouts with (its manifest's configuration)."""
-    from bopask.qa.config import GenerateConfig
-
     c = manifest.get("config", {})
     d = GenerateConfig()
     return replace(d, layout_tol_m=c.get("layout_tol_m", d.layout_tol_m),
@@ -97,29 +102,22 @@ class RecordScenes:
     the frames `manifest.layouts` lists for the record's `target.layout` (older records without it: the
     frame's own static group), under the manifest's layout configuration."""
 
-    def __init__(self, ds: BopDataset, manifest: dict, cfg: SimConfig, arm: str = "none",
-                 layouts: tuple[Layout, ...] = ()) -> None:
-        from bopask.world.resolve import LayoutResolver
-
+    def __init__(self, ds: BopDataset, manifest: dict, cfg: SimConfig, layouts: tuple[Layout, ...] = ()) -> None:
         self.resolver = LayoutResolver(ds, layout_config_of(manifest))
         self.frames = {row["layout"]: row["frames"] for row in manifest.get("layouts", [])}
         self.known = {lay.key: lay for lay in layouts}  # built already (generate's own units)
-        self.cfg, self.arm = cfg, arm
+        self.cfg = cfg
         self._scenes: dict[str, SimScene] = {}
 
     def layout_view(self, rec: dict) -> tuple[Layout, View]:
-        from bopask.world.resolve import FrameRef, view_of
-
         if (lay := self.known.get(rec["target"].get("layout"))) is not None:
             return lay, view_of(lay, int(rec["im_id"]))
         ref = FrameRef(rec["split"], int(rec["scene_id"]), int(rec["im_id"]), rec.get("sensor"))
         return self.resolver.view(ref, self.frames.get(rec["target"].get("layout")))
 
     def scene(self, layout: Layout) -> SimScene:
-        from bopask.sim.scene import build_scene
-
         if layout.key not in self._scenes:
-            self._scenes[layout.key] = build_scene(layout, FRANKA_HAND, self.cfg, arm=self.arm)
+            self._scenes[layout.key] = build_scene(layout, FRANKA_HAND, self.cfg)
         return self._scenes[layout.key]
 
 
@@ -131,13 +129,6 @@ def record_T_world_from_cam(rec: dict, view: View) -> np.ndarray:
 
 def execute_record(rec: dict, text: str, scenes: RecordScenes, reference: bool = False) -> AnswerOutcome:
     """Lift one answer text of a grasp or trajectory record to 3D and run it on the record's scene."""
-    from bopask.answers.dialects import detect_dialect
-    from bopask.answers.parse import parse_grasp, parse_points
-    from bopask.grasp.api import object_grasps
-    from bopask.grasp.types import Grasp
-    from bopask.sim.lift import lift_grasp_on_object, lift_path
-    from bopask.sim.trial import grasp_trial
-
     layout, view = scenes.layout_view(rec)
     scene = scenes.scene(layout)
     size, t = tuple(rec["image_size"]), rec["target"]
@@ -216,20 +207,15 @@ def _place_reason(trial) -> str:
 
 
 def execute_answers(out: Path, answers: dict[str, str], bop_root: Path | None = None,
-                    cfg: SimConfig | None = None, reference: bool = False, arm: str = "none",
-                    progress: bool = False) -> list[AnswerOutcome]:
+                    cfg: SimConfig | None = None, reference: bool = False, progress: bool = False) -> list[AnswerOutcome]:
     """Run answers {record id: raw model text} for the grasp and trajectory records of dataset OUT on
     the scenes they were asked on (`RecordScenes`), in record order; with `reference`, also each record's
-    own target (see AnswerOutcome.planned); `arm`: the hand floating ("none") or on a Panda arm (see
-    `bopask.sim.scene.build_scene`); progress: on stderr, with rate and time left."""
-    from bopask.progress import Progress
-
+    own target (see AnswerOutcome.planned); cfg.arm: the hand floating or on a Panda arm (see
+    `bopask.sim.build.build_scene`); progress: on stderr, with rate and time left."""
     manifest = read_manifest(out)
-    from bopask.answers.records import iter_records
-
     # streamed shard by shard: only the answered records are kept
     records = [r for r in iter_records(out, EXECUTED_TYPES) if r["id"] in answers]
-    scenes = RecordScenes(BopDataset(bop_root_of(out, manifest, bop_root)), manifest, cfg or SimConfig(), arm)
+    scenes = RecordScenes(BopDataset(bop_root_of(out, manifest, bop_root)), manifest, cfg or SimConfig())
     outcomes = []
     with Progress(len(records), "simulate predictions", "answer", enabled=progress) as bar:
         for r in records:
@@ -242,8 +228,6 @@ def carry(scene: SimScene, index: int, grasps: list[Grasp], path_world: np.ndarr
     """A pick-and-place of object `index` along path_world (N, 3) [m], set down at its end, to be beside
     or on object `goal_index`, with the grasp and arm posture `bopask.sim.place.plan_carry` picks from
     `grasps` (non-empty)."""
-    from bopask.sim.place import pick_and_place, plan_carry
-
     g, posture = plan_carry(scene, index, grasps, path_world)
     return pick_and_place(scene, index, g, path_world, posture=posture, goal_index=goal_index)
 

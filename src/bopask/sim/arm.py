@@ -1,13 +1,11 @@
 """The Franka Panda arm carrying the simulator's hand: its MuJoCo scene and its IK model.
 
-Kinematics, joint limits, torque limits, link masses and collision meshes are those of the Panda URDF
-that the `pybullet` package ships (pybullet_data/franka_panda/panda.urdf, read without importing
-pybullet). The URDF's Franka Hand is replaced at the flange by the simulator's own hand
-(`scene.hand_contents_xml`), mounted as the real one (fingers 58.4 mm below the flange, closing along
-the flange frame rotated −45° about z), so that a grasp closes exactly as with the floating hand.
-Each joint has a joint-impedance servo, kp (target angle − angle) + kv (target speed − speed), as a
-position and a velocity actuator whose sum is limited to the URDF effort, and every link is gravity
-compensated. The robot's geoms collide with the world and the objects but not with one another.
+The arm is the Panda URDF's (`bopask.sim.panda`). The URDF's Franka Hand is replaced at the flange by
+the simulator's own hand (`mjcf.hand_contents_xml`), mounted as the real one (fingers 58.4 mm below the
+flange, closing along the flange frame rotated −45° about z), so that a grasp closes exactly as with the
+floating hand. Each joint has a joint-impedance servo, kp (target angle − angle) + kv (target speed −
+speed), as a position and a velocity actuator whose sum is limited to the URDF effort, and every link is
+gravity compensated. The robot's geoms collide with the world and the objects but not with one another.
 
 The base stands on the table (z = 0) beside the long side of the objects' bounding box, facing it,
 ARM_CENTER_M from the box centre (further when the near side would come closer than ARM_STANDOFF_M).
@@ -15,37 +13,30 @@ ARM_CENTER_M from the box centre (further when the near side would come closer t
 
 from __future__ import annotations
 
-import importlib.util
-import xml.etree.ElementTree as ET
-from dataclasses import dataclass
-from pathlib import Path
-
+import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from bopask.errors import InputError
 from bopask.geometry import make_T
-from bopask.grasp.gripper import FRANKA_HAND, Gripper
+from bopask.grasp.gripper import Gripper
 from bopask.scene import Layout
-from bopask.sim.config import SimConfig
-from bopask.sim.scene import (
+from bopask.sim.arm_drive import ArmDriver
+from bopask.sim.config import ArmKind, SimConfig
+from bopask.sim.ik import ArmIk
+from bopask.sim.komo import KomoIk, komo_available
+from bopask.sim.mjcf import (
+    FINGER_EXCLUDE,
     HAND_MASS_KG,
     Fixture,
-    SimScene,
     finger_actuators_xml,
     hand_contents_xml,
     mjcf,
     world_xml,
 )
+from bopask.sim.panda import ARM_PACKAGE, Q_HOME, PandaModel, panda_urdf, read_panda
+from bopask.sim.scene import SimScene, compile_scene
 
-ARM_PACKAGE = "pybullet"  # ships pybullet_data/franka_panda (the `sim` extra)
-N_JOINTS = 7
-Q_HOME = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])  # Franka's "ready" pose [rad]
-# Franka's "ready" pose, then two crouched ones (shoulder back, elbow bent more, the wrist tipped or
-# not): the forearm then comes down more steeply beside a tall neighbour. A carry is planned with the
-# first that clears (`place.plan_carry`).
-POSTURES = (Q_HOME, Q_HOME + np.array([0.0, -0.5, 0.0, -0.7, 0.0, 0.6, 0.0]),
-            Q_HOME + np.array([0.0, -0.7, 0.0, -0.7, 0.0, 0.0, 0.0]))
 ARM_CENTER_M = 0.5  # base axis to the centre of the objects' box: top-down grasps are easiest 0.3–0.7 m out
 ARM_STANDOFF_M = 0.2  # ... and at least this to its near side
 _KP_NM_RAD = 4000.0  # stiff enough to track within a millirad under a 0.5 kg load
@@ -53,68 +44,6 @@ _KV_NMS_RAD = 80.0  # about critical for the links' URDF inertias
 _DAMPING_NMS_RAD = 1.0  # passive (joint friction)
 _ARMATURE = 0.05
 _HAND_YAW_RAD = np.pi / 4  # grasp x (closing axis) = the Franka hand's y, the hand at −45° about the flange z
-
-
-def panda_urdf() -> Path | None:
-    """Path of pybullet_data's Panda URDF, None when the package is not installed."""
-    spec = importlib.util.find_spec("pybullet_data")
-    if spec is None or not spec.submodule_search_locations:
-        return None
-    path = Path(next(iter(spec.submodule_search_locations))) / "franka_panda" / "panda.urdf"
-    return path if path.is_file() else None
-
-
-@dataclass(frozen=True)
-class PandaLink:
-    """One moving link and the revolute joint into it (URDF values; the joint axis is the body's z)."""
-
-    joint: str
-    pos_parent: np.ndarray  # (3,) [m] joint origin in the parent link
-    quat_parent: np.ndarray  # (4,) w x y z
-    range_rad: tuple[float, float]
-    effort_nm: float
-    mass_kg: float
-    com_m: np.ndarray  # (3,) in the link
-    inertia: np.ndarray  # (3,) diagonal [kg m²]
-    mesh: Path
-
-
-@dataclass(frozen=True)
-class PandaModel:
-    link0_mesh: Path
-    links: tuple[PandaLink, ...]  # link1 … link7
-    flange_m: float  # link7 origin to the flange along its z
-
-
-def _vec(s: str | None) -> np.ndarray:
-    return np.array([float(x) for x in (s or "0 0 0").split()])
-
-
-def read_panda(urdf: Path) -> PandaModel:
-    """The arm part (link0 … link7 and the flange) of the Panda URDF."""
-    root = ET.parse(urdf).getroot()
-    links = {lk.get("name"): lk for lk in root.iter("link")}
-    joints = {j.get("name"): j for j in root.iter("joint")}
-
-    def mesh_of(link: str) -> Path:
-        fn = links[link].find("collision/geometry/mesh").get("filename")
-        return urdf.parent / fn.removeprefix("package://")
-
-    out = []
-    for k in range(1, N_JOINTS + 1):
-        j = joints[f"panda_joint{k}"]
-        o, lim = j.find("origin"), j.find("limit")
-        rpy = _vec(o.get("rpy"))
-        q_xyzw = Rotation.from_euler("xyz", rpy).as_quat()  # URDF rpy: fixed axes x, y, z
-        link = j.find("child").get("link")
-        inertial = links[link].find("inertial")
-        I = inertial.find("inertia")
-        out.append(PandaLink(f"panda_joint{k}", _vec(o.get("xyz")), np.roll(q_xyzw, 1),
-                             (float(lim.get("lower")), float(lim.get("upper"))), float(lim.get("effort")),
-                             float(inertial.find("mass").get("value")), _vec(inertial.find("origin").get("xyz")),
-                             np.array([float(I.get(a)) for a in ("ixx", "iyy", "izz")]), mesh_of(link)))
-    flange = _vec(joints["panda_joint8"].find("origin").get("xyz"))
-    return PandaModel(mesh_of("panda_link0"), tuple(out), float(flange[2]))
 
 
 def _f(a: np.ndarray) -> str:
@@ -173,36 +102,10 @@ def base_pose(lo_world: np.ndarray, hi_world: np.ndarray) -> np.ndarray:
     return make_T(np.eye(3), [c[0] - d, c[1], 0.0])
 
 
-@dataclass
-class ArmRig:
-    """The arm of a SimScene: where its joints sit in the scene model, its IK, and the pose last
-    commanded to the hand (`T_target`, grasp frame, mutated as the hand is driven)."""
-
-    method: str  # "mink" or "komo"
-    ik: object  # bopask.sim.ik.ArmIk (or bopask.sim.komo.KomoIk) over the arm-only model
-    qpos_adr: np.ndarray  # (7,) in the scene's qpos
-    actuator_ids: np.ndarray  # (7,) position actuators in the scene's ctrl
-    velocity_actuator_ids: np.ndarray  # (7,) velocity actuators
-    q_home: np.ndarray  # (7,) [rad]
-    T_world_from_base: np.ndarray  # (4, 4)
-    T_target: np.ndarray  # (4, 4) [m]
-
-    def set_posture(self, q: np.ndarray) -> None:
-        """Park the arm in q (7,) [rad] from the next reset on, and pull the IK's redundancy towards it."""
-        self.q_home = np.asarray(q, float).copy()
-        self.ik.set_posture(self.q_home)
-
-    def q_command(self, data: object) -> np.ndarray:
-        """The joint targets (7,) [rad] the actuators hold now."""
-        return np.array(data.ctrl[self.actuator_ids])
-
-
-def require_arm(method: str) -> PandaModel:
+def require_arm(method: ArmKind) -> PandaModel:
     """The Panda model for IK method `method` ("mink"); InputError when the method is unknown or
     unavailable, or the arm model's package is not installed."""
     if method == "komo":
-        from bopask.sim.komo import komo_available
-
         if not komo_available():
             raise InputError("--arm komo is unavailable: it needs the RAI `robotic` package (pip install robotic; "
                              "Debian liblapack3); use --arm mink")
@@ -224,39 +127,26 @@ def ik_model_xml(panda: PandaModel, T_world_from_base: np.ndarray, gripper: Grip
     return mjcf("panda_ik", cfg, assets, body, "", _ROBOT_DEFAULT)
 
 
-def build_arm_scene(layout: Layout, gripper: Gripper = FRANKA_HAND, cfg: SimConfig | None = None,
-                    fixtures: tuple[Fixture, ...] = (), method: str = "mink") -> SimScene:
-    """The layout's scene with the hand on a Panda arm (see module doc), parked in Q_HOME.
-    Raises InputError when `method` is unknown or unavailable or the arm model is missing."""
-    import mujoco
-
-    from bopask.sim.ik import ArmIk
-
-    panda = require_arm(method)
-    cfg = cfg or SimConfig()
+def build_arm_scene(layout: Layout, gripper: Gripper, cfg: SimConfig, fixtures: tuple[Fixture, ...]) -> SimScene:
+    """The layout's scene with the hand on a Panda arm (see module doc), parked in Q_HOME, its joint
+    paths found by the IK method cfg.arm. Raises InputError when that method is unavailable or the arm
+    model is missing."""
+    panda = require_arm(cfg.arm)
     w = world_xml(layout, cfg, fixtures)
     T_base = base_pose(w.lo_world, w.hi_world)
     assets, body = arm_xml(panda, T_base, hand_contents_xml(gripper, cfg), gripper)
-    extra = _ROBOT_DEFAULT + '<contact><exclude body1="finger_left" body2="finger_right"/></contact>'
     xml = mjcf(layout.key, cfg, w.assets + assets, w.bodies + body,
-               finger_actuators_xml(cfg) + arm_actuators_xml(panda), extra)
-    model = mujoco.MjModel.from_xml_string(xml)
-    data = mujoco.MjData(model)
-    B, G, J, A = (mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_JOINT,
-                  mujoco.mjtObj.mjOBJ_ACTUATOR)
-    bodies = [mujoco.mj_name2id(model, B, f"obj{i}") for i in range(len(layout.objects))]
-    fingers = tuple(mujoco.mj_name2id(model, G, f"finger_{s}") for s in ("left", "right"))
-    qadr = tuple(int(model.jnt_qposadr[mujoco.mj_name2id(model, J, f"finger_{s}")]) for s in ("left", "right"))
-    f_act = tuple(mujoco.mj_name2id(model, A, f"finger_{s}") for s in ("left", "right"))
-    names = [lk.joint for lk in panda.links]
-    arm_qadr = np.array([model.jnt_qposadr[mujoco.mj_name2id(model, J, n)] for n in names])
-    arm_act = np.array([mujoco.mj_name2id(model, A, n) for n in names])
-    arm_vel = np.array([mujoco.mj_name2id(model, A, n + "_v") for n in names])
-    ik = ArmIk(mujoco.MjModel.from_xml_string(ik_model_xml(panda, T_base, gripper, cfg)), Q_HOME)
-    if method == "komo":
-        from bopask.sim.komo import KomoIk
+               finger_actuators_xml(cfg) + arm_actuators_xml(panda), _ROBOT_DEFAULT + FINGER_EXCLUDE)
 
-        ik = KomoIk(ik, T_base, Q_HOME)
-    rig = ArmRig(method, ik, arm_qadr, arm_act, arm_vel, Q_HOME.copy(), T_base, ik.forward(Q_HOME))
-    return SimScene(layout, model, data, bodies, w.masses_kg, fingers, -1, -1, -1, qadr, gripper, cfg,
-                    tuple(fixtures), f_act, rig)
+    def driver_of(model: mujoco.MjModel) -> ArmDriver:
+        J, A = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_ACTUATOR
+        names = [lk.joint for lk in panda.links]
+        arm_qadr = np.array([model.jnt_qposadr[mujoco.mj_name2id(model, J, n)] for n in names])
+        arm_act = np.array([mujoco.mj_name2id(model, A, n) for n in names])
+        arm_vel = np.array([mujoco.mj_name2id(model, A, n + "_v") for n in names])
+        ik = ArmIk(mujoco.MjModel.from_xml_string(ik_model_xml(panda, T_base, gripper, cfg)), Q_HOME)
+        if cfg.arm == "komo":
+            ik = KomoIk(ik, T_base, Q_HOME)
+        return ArmDriver(ik, arm_qadr, arm_act, arm_vel, Q_HOME.copy(), T_base, ik.forward(Q_HOME))
+
+    return compile_scene(layout, xml, w.masses_kg, gripper, cfg, fixtures, driver_of)

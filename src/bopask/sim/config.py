@@ -3,6 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal, get_args
+
+from bopask.errors import InputError
+
+# What carries the hand: "none" a floating hand; "mink" / "komo" a Panda arm whose joint paths that IK finds.
+ArmKind = Literal["none", "mink", "komo"]
+ARM_KINDS: tuple[ArmKind, ...] = get_args(ArmKind)
 
 
 @dataclass(frozen=True)
@@ -10,7 +17,8 @@ class SimConfig:
     """Parameters of the MuJoCo scene and of the grasp / pick-and-place motions.
 
     Object mass = density × mesh volume, clipped to [min_mass_kg, max_mass_kg]: grocery packaging is
-    mostly air, and a 5 N grip with friction 1 holds at most 2·μ·F / g ≈ 1 kg at rest.
+    mostly air, and a 5 N grip with friction 1 holds at most 2·μ·F / g ≈ 1 kg at rest. `arm` chooses,
+    once, how the hand is driven when the scene is built (`bopask.sim.build.build_scene`).
     """
 
     timestep_s: float = 0.002
@@ -39,3 +47,8 @@ class SimConfig:
     knocked_shift_m: float = 0.05  # ... or moved more than this
     convex_ratio: float = 0.85  # mesh volume / hull volume above this: one hull suffices
     piece_size_m: float = 0.025  # cell size of the voxel decomposition of concave meshes
+    arm: ArmKind = "none"
+
+    def __post_init__(self) -> None:
+        if self.arm not in ARM_KINDS:
+            raise InputError(f"--arm must be {', '.join(ARM_KINDS[:-1])} or {ARM_KINDS[-1]}, got {self.arm!r}")

@@ -9,10 +9,17 @@ from pathlib import Path
 import numpy as np
 
 from bopask.errors import FrameSkipped, InputError
+from bopask.grasp.api import grasp_candidates, object_grasps
 from bopask.grasp.gripper import FRANKA_HAND, Gripper
 from bopask.io.bop import BopDataset
+from bopask.plan.api import plan_path
 from bopask.scene import Layout
+from bopask.sim.build import build_scene
 from bopask.sim.config import SimConfig
+from bopask.sim.place import pick_and_place, plan_carry
+from bopask.sim.trial import grasp_trial
+from bopask.world.layouts import LayoutConfig
+from bopask.world.resolve import FrameRef, LayoutResolver
 
 
 @dataclass(frozen=True)
@@ -39,9 +46,6 @@ def dataset_layouts(root: Path, split: str, seed: int = 0) -> Iterator[Layout]:
     """One Layout per scene of the split, scene order: the layout of its first frame that resolves
     (`bopask.world.resolve`: the dataset's world pose, else the table plane from the group's depth, else
     from the posed models)."""
-    from bopask.world.layouts import LayoutConfig
-    from bopask.world.resolve import FrameRef, LayoutResolver
-
     ds = BopDataset(root)
     if split not in ds.splits():
         raise InputError(f"no split {split!r}; have {ds.splits()}", root)
@@ -56,14 +60,10 @@ def dataset_layouts(root: Path, split: str, seed: int = 0) -> Iterator[Layout]:
 
 
 def layout_outcomes(layout: Layout, cfg: SimConfig, gripper: Gripper = FRANKA_HAND, seed: int = 0,
-                    top_k: int = 5, arm: str = "none") -> list[ObjectOutcome]:
+                    top_k: int = 5) -> list[ObjectOutcome]:
     """Grasp trials on every object of the layout; the baseline's candidate is drawn with `seed`;
-    `arm`: the hand floating ("none") or on a Panda arm (see `bopask.sim.scene.build_scene`)."""
-    from bopask.grasp.api import grasp_candidates, object_grasps
-    from bopask.sim.scene import build_scene
-    from bopask.sim.trial import grasp_trial
-
-    scene = build_scene(layout, gripper, cfg, arm=arm)
+    the hand floating or on a Panda arm as cfg.arm says (see `bopask.sim.build.build_scene`)."""
+    scene = build_scene(layout, gripper, cfg)
     rng = np.random.default_rng(seed)
     out = []
     for i, obj in enumerate(layout.objects):
@@ -127,16 +127,10 @@ class PlaceOutcome:
 
 
 def layout_place_outcomes(layout: Layout, cfg: SimConfig, gripper: Gripper = FRANKA_HAND,
-                          seed: int = 0, arm: str = "none") -> list[PlaceOutcome]:
+                          seed: int = 0) -> list[PlaceOutcome]:
     """Each object i in turn carried along the planned path to object (i + 1) mod n by its best grasp
-    (an arm's: the best it can carry the object with, see `bopask.sim.place.plan_carry`; `arm` as in
-    `layout_outcomes`)."""
-    from bopask.grasp.api import object_grasps
-    from bopask.plan.api import plan_path
-    from bopask.sim.place import pick_and_place, plan_carry
-    from bopask.sim.scene import build_scene
-
-    scene = build_scene(layout, gripper, cfg, arm=arm)
+    (an arm's: the best it can carry the object with, see `bopask.sim.place.plan_carry`)."""
+    scene = build_scene(layout, gripper, cfg)
     n, out = len(layout.objects), []
     for i in range(n if n > 1 else 0):
         j = (i + 1) % n

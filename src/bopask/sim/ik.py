@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mink
 import numpy as np
 
 POSITION_TOL_M = 0.005
@@ -42,8 +43,6 @@ class ArmIk:
     """IK over an arm-only MjModel (qpos = the 7 joints) with a site "grasp"; reused across solves."""
 
     def __init__(self, model: object, q_posture: np.ndarray) -> None:
-        import mink
-
         self.model = model
         self._cfg = mink.Configuration(model)
         self._frame = mink.FrameTask("grasp", "site", position_cost=1.0, orientation_cost=1.0)
@@ -63,8 +62,6 @@ class ArmIk:
 
     def solve(self, T_world_from_grasp: np.ndarray, q0: np.ndarray, max_iters: int = 300) -> IkSolution:
         """Joint angles that put the grasp frame at T_world_from_grasp (4, 4), iterated from q0 (7,)."""
-        import mink
-
         T = np.asarray(T_world_from_grasp, float)
         self._frame.set_target(mink.SE3.from_matrix(T))
         self._cfg.update(np.asarray(q0, float))
@@ -76,10 +73,3 @@ class ArmIk:
             self._cfg.integrate_inplace(v, _DT_S)
         return IkSolution(self._cfg.q.copy(), pos, rot, it)
 
-
-def solve_ik(model: object, T_world_from_grasp: np.ndarray, q0: np.ndarray | None = None) -> IkSolution:
-    """One IK solve over an arm-only model (`bopask.sim.arm.ik_model_xml`) from q0 (default: home)."""
-    from bopask.sim.arm import Q_HOME
-
-    q_start = Q_HOME if q0 is None else q0
-    return ArmIk(model, Q_HOME).solve(T_world_from_grasp, q_start)

@@ -28,7 +28,7 @@ class KomoIk:
     """Same interface as ArmIk (`model`, `forward`, `solve`), solving with KOMO."""
 
     def __init__(self, fk: ArmIk, T_world_from_base: np.ndarray, q_home: np.ndarray) -> None:
-        import robotic as ry
+        import robotic as ry  # optional even with the sim extra: only --arm komo needs it (see komo_available)
 
         self.model = fk.model
         self._fk = fk

@@ -20,6 +20,10 @@ horizontal plane `height_m` above the table.
 from __future__ import annotations
 
 import numpy as np
+import open3d as o3d
+from scipy.optimize import least_squares
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
 
 from bopask.geometry import invert_T, make_T, pixel_rays, project, transform_directions, transform_points
 from bopask.grasp.gripper import Gripper, keypoints_grasp
@@ -102,9 +106,6 @@ def fit_grasp(uv_px: np.ndarray, K: np.ndarray, T0_cam_from_grasp: np.ndarray, w
               gripper: Gripper) -> tuple[np.ndarray, float, float]:
     """Least-squares refinement of a grasp to its 5 keypoints uv_px (5, 2) [px] at the guess's depth
     (the depth is held: one view does not fix it). Returns (T_cam_from_grasp, width_m, rms_px)."""
-    from scipy.optimize import least_squares
-    from scipy.spatial.transform import Rotation
-
     R0, o0 = T0_cam_from_grasp[:3, :3], T0_cam_from_grasp[:3, 3]
 
     def pose(p: np.ndarray) -> tuple[np.ndarray, float]:
@@ -183,22 +184,16 @@ class ObjectSurface:
     def __init__(self, obj: SceneObject) -> None:
         self.mesh = obj.model is not None
         if self.mesh:
-            import open3d as o3d
-
             self._scene = o3d.t.geometry.RaycastingScene()
             self._scene.add_triangles(o3d.core.Tensor(obj.vertices_world().astype(np.float32)),
                                       o3d.core.Tensor(np.asarray(obj.model.faces, np.uint32)))
         else:
-            from scipy.spatial import cKDTree
-
             self._points = np.asarray(obj.points_world, float)
             self._tree = cKDTree(self._points)
 
     def distance(self, points_world: np.ndarray) -> np.ndarray:
         """Unsigned distance (N,) [m] of points (N, 3) [m] to the surface."""
         if self.mesh:
-            import open3d as o3d
-
             return self._scene.compute_distance(o3d.core.Tensor(points_world.astype(np.float32))).numpy().astype(float)
         return self._tree.query(points_world)[0]
 
@@ -206,16 +201,12 @@ class ObjectSurface:
         """(N,) bool: points (N, 3) [m] inside the mesh (ray parity); a cloud bounds no volume: all False."""
         if not self.mesh:
             return np.zeros(len(points_world), bool)
-        import open3d as o3d
-
         return self._scene.compute_occupancy(o3d.core.Tensor(points_world.astype(np.float32))).numpy() > 0.5
 
     def first_hit(self, origin_world: np.ndarray, dir_world: np.ndarray) -> float | None:
         """Distance [m] along the unit ray origin + t·dir (3,) to where it first meets the surface (cloud:
         the nearest of the points within _CLOUD_RAY_M of the ray); None when it misses."""
         if self.mesh:
-            import open3d as o3d
-
             ray = o3d.core.Tensor(np.concatenate([origin_world, dir_world])[None].astype(np.float32))
             t = float(self._scene.cast_rays(ray)["t_hit"].numpy()[0])
             return t if np.isfinite(t) else None

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
+from scipy.spatial import ConvexHull, QhullError
 
-from bopask.geometry import transform_points
 from bopask.grasp.types import Grasp
 from bopask.sim import hand
-from bopask.sim.arm_drive import Unreachable
-from bopask.sim.scene import SimScene
+from bopask.sim.scene import SimScene, Unreachable, body_pose, posed_vertices
 from bopask.sim.trial import grasp_and_lift, held, settle
 
 GUARD_STEPS = 5  # physics steps between contact checks while setting an object down
@@ -45,13 +45,6 @@ class PlaceTrial:
     tipped: bool = False  # the carried object turned past cfg.knocked_tilt_deg after it was let go
 
 
-def posed_vertices(scene: SimScene, index: int) -> np.ndarray:
-    """Mesh vertices (V, 3) [m] of Layout.objects[index] at its current simulated pose."""
-    model = scene.layout.objects[index].model
-    assert model is not None
-    return transform_points(hand.body_pose(scene, scene.object_body_ids[index]), model.vertices_m)
-
-
 def floor_height_m(scene: SimScene, goal_xy: np.ndarray) -> float:
     """Top z [m] of the solid fixtures under goal_xy (2,), else the table's 0: the lowest an object set
     down there can go."""
@@ -62,8 +55,6 @@ def support_heights_m(scene: SimScene, points_xy: np.ndarray, skip: int) -> np.n
     """Height z [m] (P,) of the first solid surface straight below each of points_xy (P, 2) [m] in the
     simulated scene (objects other than `skip`, solid fixtures, the table; the hand and arm are looked
     through), -inf where nothing is below."""
-    import mujoco
-
     m, d = scene.model, scene.data
     objects = set(scene.object_body_ids) - {scene.object_body_ids[skip]}
     top = max(float(np.max(d.xpos[:, 2])), 0.0) + 1.0  # above every body
@@ -98,8 +89,6 @@ def stable_support_m(scene: SimScene, index: int, center_xy: np.ndarray, half_xy
     about its centroid, so that the object does not tip over an edge). `free` instead: the support is
     level to SUPPORT_LEVEL_M across the footprint grown by `release_room_m` (nothing else stands there,
     room for the fingers)."""
-    from scipy.spatial import ConvexHull, QhullError
-
     grow = half_xy + (release_room_m(scene) if free else 0.0)
     u = np.linspace(-1.0, 1.0, SUPPORT_GRID)
     pts = center_xy + np.stack(np.meshgrid(u, u), -1).reshape(-1, 2) * grow
@@ -175,7 +164,7 @@ def knocked_over(scene: SimScene, rest: list[np.ndarray], skip: int) -> tuple[in
     for i, T0 in enumerate(rest):
         if i == skip:
             continue
-        T = hand.body_pose(scene, scene.object_body_ids[i])
+        T = body_pose(scene, scene.object_body_ids[i])
         if (_tilt_deg(T0[:3, :3], T[:3, :3]) > cfg.knocked_tilt_deg
                 or np.linalg.norm(T[:3, 3] - T0[:3, 3]) > cfg.knocked_shift_m):
             out.append(i)
@@ -248,12 +237,12 @@ def carry_and_release(scene: SimScene, index: int, grasp: Grasp, path_world: np.
     hand.move_along(scene, wp[4:-2], cfg.carry_speed_m_s)
     hand.move_along(scene, wp[-2:-1], cfg.carry_speed_m_s / 2)
     lower_until_resting(scene, index, min(spot[1], floor_height_m(scene, spot[0])))
-    R_let_go = hand.body_pose(scene, scene.object_body_ids[index])[:3, :3]
+    R_let_go = body_pose(scene, scene.object_body_ids[index])[:3, :3]
     hand.open_fingers(scene, release_opening_m(scene, grasp))
     hand.step(scene, cfg.close_s)
     hand.move_to(scene, hand.hand_position(scene) - T[:3, 2] * cfg.approach_m, cfg.approach_s)
     hand.step(scene, cfg.settle_s)
-    R_end = hand.body_pose(scene, scene.object_body_ids[index])[:3, :3]
+    R_end = body_pose(scene, scene.object_body_ids[index])[:3, :3]
     return grasped, _tilt_deg(R_let_go, R_end) > cfg.knocked_tilt_deg
 
 
@@ -261,31 +250,28 @@ def plan_carry(scene: SimScene, index: int, grasps: list[Grasp], path_world: np.
                top_k: int = GRASP_CHOICES) -> tuple[Grasp, np.ndarray | None] | None:
     """(grasp, arm posture) to carry Layout.objects[index] along path_world (N, 3) [m] with; None
     without grasps. The floating hand takes grasps[0] (posture None). An arm takes the first of the
-    top_k grasps, with the first of `arm.POSTURES` that parks it and guides its IK, whose whole motion
-    its IK follows with the arm clear of everything but the object (`arm_drive.motion_clear`, a dry run
+    top_k grasps, with the first of the driver's `postures` that parks it and guides its IK, whose whole motion
+    its IK follows with the arm clear of everything but the object (`HandDriver.motion_clear`, a dry run
     from the settled scene); else grasps[0] in the home posture. Leaves the scene settled."""
     if not grasps:
         return None
-    if scene.arm is None:
+    driver = scene.driver
+    if not driver.postures:  # a floating hand reaches every grasp the same way
         return grasps[0], None
-    from bopask.sim.arm import POSTURES
-    from bopask.sim.arm_drive import motion_clear
-
-    path_world, rig = np.asarray(path_world, float), scene.arm
-    body, q_home = scene.object_body_ids[index], rig.q_home
+    path_world, body, q_home = np.asarray(path_world, float), scene.object_body_ids[index], driver.posture
     try:
         for g in grasps[:top_k]:
             T_pre = g.T_world_from_grasp.copy()
             T_pre[:3, 3] -= T_pre[:3, 2] * scene.cfg.approach_m
             half = min(g.width_m + scene.cfg.open_margin_m, scene.gripper.max_width_m) / 2
-            for q in POSTURES:
-                rig.set_posture(q)
+            for q in driver.postures:
+                driver.set_posture(q)
                 settle(scene)
-                if motion_clear(scene, T_pre, carry_waypoints(scene, index, g, path_world), body, half):
+                if driver.motion_clear(scene, T_pre, carry_waypoints(scene, index, g, path_world), body, half):
                     return g, q
         return grasps[0], None
     finally:
-        rig.set_posture(q_home)
+        driver.set_posture(q_home)
         settle(scene)
 
 
@@ -299,19 +285,19 @@ def pick_and_place(scene: SimScene, index: int, grasp: Grasp, path_world: np.nda
     An arm is parked in and guided by `posture` (7,) [rad] for this run when given (see `plan_carry`)."""
     path_world = np.asarray(path_world, float)
     goal = path_world[-1, :2] if goal_xy is None else np.asarray(goal_xy, float)
-    q_home = None if scene.arm is None or posture is None else scene.arm.q_home
+    q_home = None if posture is None else scene.driver.posture
     if q_home is not None:
-        scene.arm.set_posture(posture)
+        scene.driver.set_posture(posture)
     try:
         settle(scene)
-        rest = [hand.body_pose(scene, b) for b in scene.object_body_ids]
+        rest = [body_pose(scene, b) for b in scene.object_body_ids]
         try:
             (grasped, tipped), reachable = carry_and_release(scene, index, grasp, path_world), True
         except Unreachable:
             grasped, tipped, reachable = held(scene, index) == 2, False, False
     finally:
         if q_home is not None:
-            scene.arm.set_posture(q_home)
+            scene.driver.set_posture(q_home)
     if goal_index is None:
         v = posed_vertices(scene, index)
         error = float(np.linalg.norm((v[:, :2].min(0) + v[:, :2].max(0)) / 2 - goal))

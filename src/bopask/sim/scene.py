@@ -1,216 +1,116 @@
-"""A Layout as a MuJoCo scene: table, objects (convex pieces, mass, friction) and a floating Franka hand.
+"""A compiled MuJoCo scene of a Layout (`SimScene`) and the driver protocol of its hand (`HandDriver`).
 
-The hand is a free body welded to a mocap target (a teleported mocap body has no velocity, so its
-contacts would carry no friction); its frame is SPEC's grasp frame (origin midway between the
-fingertips, z = approach, x = closing axis). Each finger slides along ±x under a position actuator
-whose force is clipped to cfg.grip_force_n, so that a closed finger presses with that constant force.
+What moves the hand is chosen once, when the scene is built (`bopask.sim.build.build_scene`): a
+floating hand welded to a mocap target (`bopask.sim.floating.FloatingHand`) or the hand on a Panda arm
+moved along joint paths found by IK (`bopask.sim.arm_drive.ArmDriver`). Everything above (`hand`,
+`trial`, `place`) drives the hand through this protocol and never asks which kind it is.
 """
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
+import mujoco
 import numpy as np
 
-from bopask.grasp.gripper import FRANKA_HAND, Gripper
+from bopask.geometry import transform_points
+from bopask.grasp.gripper import Gripper
 from bopask.scene import Layout
 from bopask.sim.config import SimConfig
-from bopask.sim.pieces import collision_pieces, mesh_volume_m3
-
-if TYPE_CHECKING:
-    from bopask.sim.arm import ArmRig
-
-_PARK_Z_M = 1.5  # the hand waits this high above the table, out of reach of every object
-_FINGER_KP = 5000.0  # [N/m]: saturates at the force limit 1 mm before the target
-_FINGER_MASS_KG = 0.02
-HAND_MASS_KG = 0.73  # Franka Hand without fingers
-_WELD_SOLREF = "0.004 1"  # stiff: the hand tracks its target within a millimetre
+from bopask.sim.mjcf import Fixture
 
 
-@dataclass(frozen=True)
-class Fixture:
-    """A static box of the scene (a shelf board, a basket wall, a marked area) in the world frame [m].
-    `solid` False: drawn only (a goal area), nothing collides with it."""
+class Unreachable(Exception):
+    """The driver cannot put the hand at a pose (an arm's IK did not converge within the tolerances)."""
 
-    name: str
-    center_world: np.ndarray  # (3,)
-    half_size_m: np.ndarray  # (3,), axis-aligned
-    solid: bool = True
-    rgba: str = "0.7 0.7 0.7 1"
+
+class HandDriver(ABC):
+    """How the hand of a SimScene is moved. Poses are the grasp frame's T_world_from_hand (4, 4) [m]."""
+
+    # Arm postures (7,) [rad] a carry may be planned in (`place.plan_carry`); none: every grasp is
+    # reached the same way.
+    postures: tuple[np.ndarray, ...] = ()
+
+    @abstractmethod
+    def reset(self, scene: SimScene) -> None:
+        """After mj_resetData: the driver's joints and targets where a trial starts."""
+
+    @abstractmethod
+    def set_pose(self, scene: SimScene, T_world_from_hand: np.ndarray) -> None:
+        """Bring the hand to T_world_from_hand, at rest. Raises Unreachable."""
+
+    @abstractmethod
+    def position(self, scene: SimScene) -> np.ndarray:
+        """The commanded origin (3,) [m] of the hand's grasp frame in the world."""
+
+    @abstractmethod
+    def follow(self, scene: SimScene, positions_world: np.ndarray) -> None:
+        """Move the hand origin through positions_world (S, 3) [m], one physics step each, orientation
+        kept. Raises Unreachable."""
 
     @property
-    def top_m(self) -> float:
-        return float(self.center_world[2] + self.half_size_m[2])
+    def posture(self) -> np.ndarray | None:
+        """The posture (7,) [rad] the driver parks in and is guided by; None: it has none."""
+        return None
 
-    def contains_xy(self, xy: np.ndarray) -> bool:
-        return bool(np.all(np.abs(np.asarray(xy, float) - self.center_world[:2]) <= self.half_size_m[:2]))
+    def set_posture(self, q: np.ndarray) -> None:
+        """Park in q (7,) [rad] from the next reset on (only a driver with `postures`)."""
+        raise ValueError(f"{type(self).__name__} has no posture")
+
+    def motion_clear(self, scene: SimScene, T_world_from_hand: np.ndarray, positions_world: np.ndarray,
+                     skip_body: int, finger_m: float | None = None) -> bool:
+        """Whether reaching T_world_from_hand and then moving through positions_world (K, 3) [m] hits
+        nothing but body skip_body (fingers open finger_m [m] each); a driver without `postures` is
+        never asked."""
+        raise ValueError(f"{type(self).__name__} plans no motion")
 
 
 @dataclass
 class SimScene:
-    """A compiled scene: `model`, `data` (mujoco), and the ids that the trials read. With `arm` (see
-    `bopask.sim.arm`) the hand sits on a Panda arm and the hand_* fields are unused (−1)."""
+    """A compiled scene: `model`, `data` (mujoco), the ids that the trials read, and its hand's driver."""
 
     layout: Layout
-    model: object  # mujoco.MjModel
-    data: object  # mujoco.MjData
+    model: mujoco.MjModel
+    data: mujoco.MjData
     object_body_ids: list[int]  # per Layout.objects index
     object_masses_kg: list[float]
     finger_geom_ids: tuple[int, int]  # left (−x), right (+x)
-    hand_mocap_id: int
-    hand_qpos_adr: int  # the hand's free joint: position (3) then quaternion (4)
-    hand_dof_adr: int
     finger_qpos_adr: tuple[int, int]
+    finger_actuator_ids: tuple[int, int]
     gripper: Gripper
     cfg: SimConfig
-    fixtures: tuple[Fixture, ...] = ()
-    finger_actuator_ids: tuple[int, int] = (0, 1)
-    arm: ArmRig | None = None
+    fixtures: tuple[Fixture, ...]
+    driver: HandDriver
 
 
-def _quat_wxyz(R: np.ndarray) -> np.ndarray:
-    import mujoco
-
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).ravel())
-    return q
-
-
-def _fmt(a: np.ndarray) -> str:
-    return " ".join(f"{x:.6g}" for x in np.ravel(a))
-
-
-def hand_contents_xml(g: Gripper, cfg: SimConfig) -> str:
-    """The hand's palm geom and its two finger bodies, in the grasp frame (MJCF text): the floating
-    hand's free body and the arm's flange body both hold them."""
-    half_t, half_w, half_l = g.finger_thickness_m / 2, g.finger_width_m / 2, g.finger_length_m / 2
-    palm_half = (g.palm_width_m / 2, g.palm_thickness_m / 2, g.palm_depth_m / 2)
-    stroke = g.max_width_m / 2
-    fr = f"{cfg.friction} {cfg.torsional_friction_m} 0.0001"
-    fingers = []
-    for side, sign in (("left", -1), ("right", 1)):
-        fingers.append(
-            f'<body name="finger_{side}" gravcomp="1">'
-            f'<joint name="finger_{side}" type="slide" axis="{sign} 0 0" range="0 {stroke}" damping="20"/>'
-            f'<geom name="finger_{side}" type="box" size="{half_t} {half_w} {half_l}" '
-            f'pos="{sign * half_t} 0 {-half_l}" mass="{_FINGER_MASS_KG}" condim="4" friction="{fr}" '
-            f'rgba="0.9 0.9 0.9 1"/></body>')
-    return (f'<geom name="palm" type="box" size="{_fmt(palm_half)}" mass="{HAND_MASS_KG}" '
-            f'pos="0 0 {-g.finger_length_m - palm_half[2]}" rgba="0.95 0.95 0.95 1"/>' + "".join(fingers))
-
-
-def _hand_xml(g: Gripper, cfg: SimConfig) -> str:
-    return (f'<body name="hand_target" mocap="true" pos="0 0 {_PARK_Z_M}"/>'
-            f'<body name="hand" pos="0 0 {_PARK_Z_M}" gravcomp="1"><freejoint name="hand"/>'
-            f'{hand_contents_xml(g, cfg)}</body>')
-
-
-def finger_actuators_xml(cfg: SimConfig) -> str:
-    f = cfg.grip_force_n
-    return "".join(f'<position name="finger_{s}" joint="finger_{s}" kp="{_FINGER_KP}" forcerange="{-f} {f}"/>'
-                   for s in ("left", "right"))
-
-
-def object_mass_kg(layout: Layout, index: int, cfg: SimConfig) -> float:
-    """Mass [kg] of Layout.objects[index]: density × volume, clipped (see SimConfig)."""
-    model = layout.objects[index].model
-    assert model is not None, "simulating an object needs its mesh"
-    return float(np.clip(cfg.density_kg_m3 * mesh_volume_m3(model.mesh), cfg.min_mass_kg, cfg.max_mass_kg))
-
-
-def _fixture_xml(f: Fixture, friction: str) -> str:
-    contact = f'condim="4" friction="{friction}"' if f.solid else 'contype="0" conaffinity="0"'
-    return (f'<geom name="{f.name}" type="box" size="{_fmt(f.half_size_m)}" pos="{_fmt(f.center_world)}" '
-            f'{contact} rgba="{f.rgba}"/>')
-
-
-@dataclass(frozen=True)
-class WorldXml:
-    """The static part and the objects of a scene as MJCF fragments, and the box they span."""
-
-    assets: str  # the objects' convex pieces
-    bodies: str  # light, table, fixtures and object bodies (children of <worldbody>)
-    masses_kg: list[float]  # per Layout.objects index
-    lo_world: np.ndarray  # (3,) [m] corner of the objects' and fixtures' box (zeros when there are none)
-    hi_world: np.ndarray  # (3,)
-
-
-def world_xml(layout: Layout, cfg: SimConfig, fixtures: tuple[Fixture, ...] = ()) -> WorldXml:
-    """Table (0.5 m beyond the objects and fixtures on every side, top at z = 0), fixtures and objects."""
-    fr = f"{cfg.friction} {cfg.torsional_friction_m} 0.0001"
-    assets, bodies, masses = [], [], []
-    lo = np.full(3, np.inf)
-    hi = np.full(3, -np.inf)
-    for i, obj in enumerate(layout.objects):
-        if obj.model is None:
-            raise ValueError(f"object {obj.key} of {layout.key} has no mesh; the simulator needs one")
-        pieces = collision_pieces(obj.model.mesh, cfg, seed=i)
-        mass = object_mass_kg(layout, i, cfg)
-        masses.append(mass)
-        total_vol = sum(v for _, v in pieces)
-        geoms = []
-        for k, (verts, vol) in enumerate(pieces):
-            assets.append(f'<mesh name="o{i}_p{k}" vertex="{_fmt(verts)}"/>')
-            geoms.append(f'<geom name="o{i}_p{k}" type="mesh" mesh="o{i}_p{k}" mass="{mass * vol / total_vol:.6g}" '
-                         f'condim="4" friction="{fr}" rgba="0.4 0.6 0.8 1"/>')
-        T = obj.T_world_from_model
-        bodies.append(f'<body name="obj{i}" pos="{_fmt(T[:3, 3])}" quat="{_fmt(_quat_wxyz(T[:3, :3]))}">'
-                      f'<freejoint/>{"".join(geoms)}</body>')
-        v = obj.vertices_world()
-        lo, hi = np.minimum(lo, v.min(0)), np.maximum(hi, v.max(0))
-    for f in fixtures:
-        lo, hi = np.minimum(lo, f.center_world - f.half_size_m), np.maximum(hi, f.center_world + f.half_size_m)
-    some = bool(len(layout.objects) or fixtures)
-    lo, hi = (lo, hi) if some else (np.zeros(3), np.zeros(3))
-    center = (lo + hi) / 2
-    half = np.maximum((hi - lo)[:2] / 2 + 0.5, 0.5) if some else np.array([1.0, 1.0])
-    table = (f'<geom name="table" type="box" size="{half[0]:.4g} {half[1]:.4g} 0.02" '
-             f'pos="{center[0]:.4g} {center[1]:.4g} -0.02" condim="4" friction="{fr}" rgba="0.6 0.45 0.3 1"/>')
-    static = f'<light pos="0 0 3" dir="0 0 -1"/>{table}{"".join(_fixture_xml(f, fr) for f in fixtures)}'
-    return WorldXml("".join(assets), static + "".join(bodies), masses, lo, hi)
-
-
-def mjcf(name: str, cfg: SimConfig, assets: str, worldbody: str, actuators: str, extra: str = "") -> str:
-    """A whole MJCF document with the simulator's options; `extra`: <contact>/<equality> sections."""
-    return (f'<mujoco model="{name}"><compiler angle="radian" autolimits="true"/>'
-            f'<option timestep="{cfg.timestep_s}" cone="elliptic" impratio="10" integrator="implicitfast"/>'
-            f'<asset>{assets}</asset><worldbody>{worldbody}</worldbody>{extra}'
-            f'<actuator>{actuators}</actuator></mujoco>')
-
-
-def scene_xml(layout: Layout, gripper: Gripper = FRANKA_HAND, cfg: SimConfig | None = None,
-              fixtures: tuple[Fixture, ...] = ()) -> tuple[str, list[float]]:
-    """MJCF text of the layout's scene with the floating hand (and static `fixtures`) and the object
-    masses [kg] (Layout.objects order)."""
-    cfg = cfg or SimConfig()
-    w = world_xml(layout, cfg, fixtures)
-    extra = (f'<contact><exclude body1="finger_left" body2="finger_right"/></contact>'
-             f'<equality><weld body1="hand_target" body2="hand" relpose="0 0 0 1 0 0 0" solref="{_WELD_SOLREF}"/>'
-             f'</equality>')
-    return mjcf(layout.key, cfg, w.assets, w.bodies + _hand_xml(gripper, cfg), finger_actuators_xml(cfg), extra), \
-        w.masses_kg
-
-
-def build_scene(layout: Layout, gripper: Gripper = FRANKA_HAND, cfg: SimConfig | None = None,
-                fixtures: tuple[Fixture, ...] = (), arm: str = "none") -> SimScene:
-    """Compile the layout's scene (see `scene_xml`); `arm` other than "none": the hand on a Panda arm
-    whose joint paths that IK method finds (see `bopask.sim.arm.build_arm_scene`)."""
-    import mujoco
-
-    cfg = cfg or SimConfig()
-    if arm != "none":
-        from bopask.sim.arm import build_arm_scene
-
-        return build_arm_scene(layout, gripper, cfg, fixtures, arm)
-    xml, masses = scene_xml(layout, gripper, cfg, fixtures)
+def compile_scene(layout: Layout, xml: str, masses_kg: list[float], gripper: Gripper, cfg: SimConfig,
+                  fixtures: tuple[Fixture, ...], driver_of: Callable[[mujoco.MjModel], HandDriver]) -> SimScene:
+    """Compile MJCF `xml` (objects "obj<i>", fingers "finger_left|right") into a SimScene whose driver
+    `driver_of` makes from the compiled model."""
     model = mujoco.MjModel.from_xml_string(xml)
-    data = mujoco.MjData(model)
-    B, G, J = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_JOINT
+    B, G, J, A = (mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_JOINT,
+                  mujoco.mjtObj.mjOBJ_ACTUATOR)
+    sides = ("left", "right")
     bodies = [mujoco.mj_name2id(model, B, f"obj{i}") for i in range(len(layout.objects))]
-    fingers = tuple(mujoco.mj_name2id(model, G, f"finger_{s}") for s in ("left", "right"))
-    qadr = tuple(int(model.jnt_qposadr[mujoco.mj_name2id(model, J, f"finger_{s}")]) for s in ("left", "right"))
-    target = int(model.body_mocapid[mujoco.mj_name2id(model, B, "hand_target")])
-    hand_joint = mujoco.mj_name2id(model, J, "hand")
-    return SimScene(layout, model, data, bodies, masses, fingers, target, int(model.jnt_qposadr[hand_joint]),
-                    int(model.jnt_dofadr[hand_joint]), qadr, gripper, cfg, tuple(fixtures))
+    fingers = tuple(mujoco.mj_name2id(model, G, f"finger_{s}") for s in sides)
+    qadr = tuple(int(model.jnt_qposadr[mujoco.mj_name2id(model, J, f"finger_{s}")]) for s in sides)
+    f_act = tuple(mujoco.mj_name2id(model, A, f"finger_{s}") for s in sides)
+    return SimScene(layout, model, mujoco.MjData(model), bodies, masses_kg, fingers, qadr, f_act, gripper, cfg,
+                    tuple(fixtures), driver_of(model))
+
+
+def body_pose(scene: SimScene, body_id: int) -> np.ndarray:
+    """T_world_from_body (4, 4) [m] now (an object's body frame is its model frame)."""
+    T = np.eye(4)
+    T[:3, :3] = np.array(scene.data.xmat[body_id]).reshape(3, 3)
+    T[:3, 3] = scene.data.xpos[body_id]
+    return T
+
+
+def posed_vertices(scene: SimScene, index: int) -> np.ndarray:
+    """Mesh vertices (V, 3) [m] of Layout.objects[index] at its current simulated pose."""
+    model = scene.layout.objects[index].model
+    assert model is not None
+    return transform_points(body_pose(scene, scene.object_body_ids[index]), model.vertices_m)

@@ -16,12 +16,19 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from bopask.geometry import make_T, transform_points
+from bopask.grasp.api import GraspConfig, object_grasps
 from bopask.grasp.gripper import FRANKA_HAND, Gripper, gripper_boxes
 from bopask.grasp.types import Grasp
 from bopask.io.models import ModelInfo, ObjectModel
 from bopask.scene import Layout, SceneObject
+from bopask.sim import hand
+from bopask.sim.build import build_scene
 from bopask.sim.config import SimConfig
-from bopask.sim.scene import Fixture, SimScene
+from bopask.sim.mjcf import Fixture
+from bopask.sim.place import carry_and_release
+from bopask.sim.scene import SimScene, Unreachable, body_pose, posed_vertices
+from bopask.synth.catalogue import CATALOGUE
+from bopask.synth.meshes import make_model
 
 SHELF_HEIGHTS_M = (0.04, 0.08, 0.12, 0.16)  # step tops, side by side along y
 SHELF_SIZE_M = (0.20, 0.16)  # (x, y) of each step
@@ -59,9 +66,6 @@ class ItemOutcome:
 
 
 def _catalogue_model(obj_id: int, name: str) -> ObjectModel:
-    from bopask.synth.catalogue import CATALOGUE
-    from bopask.synth.meshes import make_model
-
     item = next(it for it in CATALOGUE if it.name == name)
     m = make_model(obj_id, item)
     v = m.vertices_m
@@ -149,8 +153,6 @@ def hits_fixtures(grasp: Grasp, scene: SimScene, gripper: Gripper = FRANKA_HAND,
     gripper box (fingers, palm, corridor) sampled on a samples³ grid against those boxes."""
     boxes = [(f.center_world, f.half_size_m) for f in scene.fixtures if f.solid]
     if skip is not None:
-        from bopask.sim.place import posed_vertices
-
         for i in range(len(scene.object_body_ids)):
             if i != skip:
                 v = posed_vertices(scene, i)
@@ -169,7 +171,6 @@ def hits_fixtures(grasp: Grasp, scene: SimScene, gripper: Gripper = FRANKA_HAND,
 
 def current_layout(scene: SimScene) -> Layout:
     """The scene's layout with every object at its simulated pose now."""
-    from bopask.sim.hand import body_pose
 
     objs = [SceneObject(o.obj_id, o.gt_idx, body_pose(scene, b), o.model, label=o.label)
             for o, b in zip(scene.layout.objects, scene.object_body_ids, strict=True)]
@@ -179,14 +180,12 @@ def current_layout(scene: SimScene) -> Layout:
 def pick_grasp(scene: SimScene, index: int) -> Grasp | None:
     """The best grasp on object `index` as it lies now whose hand misses every fixture and the other
     objects (a palm over a standing neighbour would push it over)."""
-    from bopask.grasp.api import GraspConfig, object_grasps
 
     grasps = object_grasps(current_layout(scene), index, scene.gripper, GraspConfig(top_k=40))
     return next((g for g in grasps if not hits_fixtures(g, scene, scene.gripper, skip=index)), None)
 
 
 def _tops_m(scene: SimScene, skip: int) -> float:
-    from bopask.sim.place import posed_vertices
 
     tops = [f.top_m for f in scene.fixtures if f.solid]
     tops += [float(posed_vertices(scene, i)[:, 2].max()) for i in range(len(scene.object_body_ids)) if i != skip]
@@ -197,7 +196,6 @@ def carry_to(scene: SimScene, index: int, goal_xy: np.ndarray, floor_m: float) -
     """Grasp object `index` where it lies and set it down with its bottom centre at goal_xy (2,) on
     the support at floor_m [m], over waypoints CARRY_CLEARANCE_M above every top. Returns whether a
     grasp was found and held."""
-    from bopask.sim.place import carry_and_release, posed_vertices
 
     g = pick_grasp(scene, index)
     if g is None:
@@ -207,8 +205,6 @@ def carry_to(scene: SimScene, index: int, goal_xy: np.ndarray, floor_m: float) -
     safe = _tops_m(scene, index) + CARRY_CLEARANCE_M
     path = np.array([[*bottom[:2], max(safe, bottom[2])], [*goal_xy, safe],
                      [*goal_xy, floor_m + scene.cfg.release_clearance_m]])
-    from bopask.sim.arm_drive import Unreachable
-
     try:
         return carry_and_release(scene, index, g, path)[0]  # (held, tipped): whether it was held
     except Unreachable:
@@ -217,8 +213,6 @@ def carry_to(scene: SimScene, index: int, goal_xy: np.ndarray, floor_m: float) -
 
 def standing_at(scene: SimScene, index: int, lo_xy: np.ndarray, hi_xy: np.ndarray) -> bool:
     """Object `index`'s footprint centre within [lo_xy, hi_xy] (2,) and tilted less than TIPPED_DEG."""
-    from bopask.sim.hand import body_pose
-    from bopask.sim.place import posed_vertices
 
     v = posed_vertices(scene, index)
     c = (v[:, :2].min(0) + v[:, :2].max(0)) / 2
@@ -229,15 +223,12 @@ def standing_at(scene: SimScene, index: int, lo_xy: np.ndarray, hi_xy: np.ndarra
 
 
 def run_shopping(seed: int = 0, n_items: int = 3, cfg: SimConfig | None = None,
-                 gripper: Gripper = FRANKA_HAND, arm: str = "none") -> list[ItemOutcome]:
+                 gripper: Gripper = FRANKA_HAND) -> list[ItemOutcome]:
     """Both phases of the scenario drawn with seed, in one continuous simulation (see module doc);
-    `arm`: the hand floating ("none") or on a Panda arm (see `bopask.sim.scene.build_scene`)."""
-    from bopask.sim import hand
-    from bopask.sim.scene import build_scene
-
+    the hand floating or on a Panda arm as cfg.arm says (see `bopask.sim.build.build_scene`)."""
     cfg = cfg or SimConfig()
     layout, roles, shelves = shopping_layout(seed, n_items)
-    scene = build_scene(layout, gripper, cfg, fixtures(), arm)
+    scene = build_scene(layout, gripper, cfg, fixtures())
     hand.reset(scene)
     hand.step(scene, cfg.settle_s)
     (bx, by), (ix, iy) = BASKET_CENTER_M, BASKET_INNER_M

@@ -4,12 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from bopask.grasp.types import Grasp
 from bopask.sim import hand
-from bopask.sim.arm_drive import Unreachable
-from bopask.sim.scene import SimScene
+from bopask.sim.motion import shake_positions
+from bopask.sim.scene import SimScene, Unreachable
 
 
 @dataclass(frozen=True)
@@ -23,13 +21,6 @@ class GraspTrial:
     finger_contacts: int  # fingers (0–2) touching the object at the end
     opening_m: float  # finger opening at the end [m] (≈ 0: closed on air)
     reachable: bool = True
-
-
-def shake_positions(p0: np.ndarray, amplitude_m: float, hz: float, cycles: int, dt_s: float) -> np.ndarray:
-    """Hand positions (S, 3) [m]: sinusoidal shakes along world x, then y, then z, around p0 (3,)."""
-    t = np.arange(1, round(cycles / hz / dt_s) + 1) * dt_s
-    offset = amplitude_m * np.sin(2 * np.pi * hz * t)
-    return np.concatenate([p0 + offset[:, None] * axis for axis in np.eye(3)])
 
 
 def settle(scene: SimScene) -> None:

@@ -14,9 +14,15 @@ from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
+from tqdm import tqdm
+
+from bopask.answers.records import iter_records
 from bopask.errors import InputError
+from bopask.io.atomic import atomic_write_text
 from bopask.io.bop import BopDataset
-from bopask.sim.answers import EXECUTED_TYPES, RecordScenes, execute_record
+from bopask.qa.generate import record_line
+from bopask.scale.shards import rewrite_type
+from bopask.sim.answers import EXECUTED_TYPES, RecordScenes, bop_root_of, execute_record, read_manifest
 from bopask.sim.config import SimConfig
 
 
@@ -76,14 +82,6 @@ def verify_dataset(out: Path, bop_root: Path | None = None, mark: bool = False, 
     OUT/qa's grasp and trajectory shards: without the records that fail, or with `mark`, keeping them
     with `target.executed` = {"planned", "answer"} (bools). The summary (`verification_summary`) goes
     into OUT/manifest.json under "verification" (and its counts follow what was dropped); returns it."""
-    from tqdm import tqdm
-
-    from bopask.answers.records import iter_records
-    from bopask.io.atomic import atomic_write_text
-    from bopask.qa.generate import record_line
-    from bopask.scale.shards import rewrite_type
-    from bopask.sim.answers import bop_root_of, read_manifest
-
     manifest = read_manifest(out)
     if not manifest:
         raise InputError("no manifest.json: not a dataset written by generate", out)
