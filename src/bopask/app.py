@@ -104,6 +104,10 @@ def _parameter(name: str, f: dataclasses.Field, annotation: Any) -> inspect.Para
         value = ... if f.default is dataclasses.MISSING else f.default
         if meta.get("parse"):  # typed as text; None: the field's default
             annotation, value = (str | None), (... if value is ... else None)
+        elif meta.get("negate"):  # `--no-progress`: a switch, off by default, that sets the field to False
+            value = False
+        elif meta.get("scale") and value is not ...:
+            value = value / meta["scale"]
         decls = [meta["flag"] or "--" + name.replace("_", "-")]
         default = typer.Option(value, *decls, help=meta["help"], envvar=meta.get("envvar"))
     return inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=annotation)
@@ -118,27 +122,46 @@ def _build(config_type: type, values: dict[str, Any]) -> Any:
             kw[f.name] = _build(hints[f.name], values)
         elif f.name in values:
             parse = f.metadata.get("parse")
-            if parse is None:
+            if f.metadata.get("negate"):
+                kw[f.name] = not values[f.name]
+            elif f.metadata.get("scale"):
+                kw[f.name] = values[f.name] * f.metadata["scale"]
+            elif parse is None:
                 kw[f.name] = values[f.name]
             elif values[f.name] is not None:
                 kw[f.name] = parse(values[f.name])
     return config_type(**kw)
 
 
-def config_command(cli: typer.Typer, name: str, config_type: type, run: Callable[[Any], dict[str, Any]],
-                   show: Callable[[dict[str, Any]], None], help: str,
-                   status: Callable[[dict[str, Any]], int] | None = None) -> None:
+def cli_fields(config_type: type) -> list[str]:
+    """Names of the fields of `config_type` (and of its nested configs) that are command-line parameters."""
+    return [name for name, _, _ in _cli_fields(config_type)]
+
+
+def config_command(cli: typer.Typer, name: str, config_type: type, run: Callable[[Any], Any],
+                   show: Callable[..., None], help: str, status: Callable[[Any], int] | None = None,
+                   display: type | None = None, json_help: str | None = "print one JSON object") -> None:
     """Register `bopask NAME`, its parameters the fields of `config_type` (declared once there, with
-    their help) and `--json`: it builds the config (which validates itself), runs `run(config)`, prints
-    the result as one JSON object or through `show`, and exits with `status(result)` (default 0)."""
-    params = [_parameter(*spec) for spec in _cli_fields(config_type)]
-    params.append(inspect.Parameter("json", inspect.Parameter.KEYWORD_ONLY, annotation=bool,
-                                    default=typer.Option(False, "--json", help="print one JSON object")))
+    their help), then those of `display` (options of what is printed only) and `--json` (`json_help`;
+    None: no `--json`): it builds the config (which validates itself), runs `run(config)`, prints the
+    result as one JSON object or through `show(result)` (`show(result, display_options)` with a
+    `display`), and exits with `status(result)` (default 0)."""
+    specs = _cli_fields(config_type) + (_cli_fields(display) if display is not None else [])
+    names = [n for n, _, _ in specs]
+    assert len(names) == len(set(names)), f"{name}: a parameter declared twice in {names}"
+    params = [_parameter(*spec) for spec in specs]
+    if json_help is not None:
+        params.append(inspect.Parameter("json", inspect.Parameter.KEYWORD_ONLY, annotation=bool,
+                                        default=typer.Option(False, "--json", help=json_help)))
 
     def command(**values: Any) -> None:
-        as_json = values.pop("json")
+        as_json = values.pop("json", False)
+        shown = None if display is None else _build(display, values)
         res = run(_build(config_type, values))
-        emit_json(res) if as_json else show(res)
+        if as_json:
+            emit_json(res)
+        else:
+            show(res) if display is None else show(res, shown)
         code = status(res) if status is not None else 0
         if code:
             raise typer.Exit(code)

@@ -5,6 +5,17 @@ catalogue is `catalogue.CATALOGUE` (obj_id = index + 1) and its names and descri
 `models/objects.json` (format in `models_info.py`).
 """
 
-from bopask.synth.generate import SynthConfig, synth
+from typing import Any
+
+from bopask.synth.config import SynthConfig
 
 __all__ = ["SynthConfig", "synth"]
+
+
+def __getattr__(name: str) -> Any:
+    """`synth` on first use: its module pulls trimesh and the renderer, which `bopask --help` does without."""
+    if name == "synth":
+        from bopask.synth.generate import synth
+
+        return synth
+    raise AttributeError(name)

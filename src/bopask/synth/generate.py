@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import shutil
 from collections import Counter
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +34,7 @@ from bopask.io.models import write_ply
 from bopask.render import render_instance, render_scene
 from bopask.synth.cameras import intrinsics, sample_camera
 from bopask.synth.catalogue import CATALOGUE
+from bopask.synth.config import SynthConfig
 from bopask.synth.gt_info import gt_info_entry
 from bopask.synth.meshes import SynthModel, make_model
 from bopask.synth.models_info import models_info, objects_json
@@ -43,40 +44,6 @@ from bopask.synth.shading import in_shadow, shade
 LIGHT_ELEVATION_DEG = (45.0, 80.0)
 TARGET_HEIGHT_M = 0.05  # cameras look at this height above the objects' centre on the table
 TARGETS_MIN_VISIB = 0.1  # BOP's test targets: instances at least 10% visible
-
-
-@dataclass(frozen=True)
-class SynthConfig:
-    """What `bopask synth` writes: counts, seed, image size [px], depth noise σ [m], split name."""
-
-    out: Path
-    scenes: int = 2
-    frames: int = 3  # views per scene
-    objects: int = 6  # object instances per scene
-    seed: int = 0
-    width: int = 640
-    height: int = 480
-    depth_noise_m: float = 0.0  # σ of additive Gaussian depth noise [m]; 0 = exact depth
-    split: str = "test"
-    clutter: float = 0.5  # fraction of scenes packed tightly (5–15 mm gaps, a box hemmed in)
-
-    def is_cluttered(self, scene_id: int) -> bool:
-        """Whether scene `scene_id` is packed tightly (the fraction `clutter`, spread evenly over the ids)."""
-        return int(np.floor((scene_id + 1) * self.clutter)) > int(np.floor(scene_id * self.clutter))
-
-    def validate(self) -> None:
-        """Raise InputError naming the bad option."""
-        for name in ("scenes", "frames", "objects"):
-            if getattr(self, name) < 1:
-                raise InputError(f"--{name} must be at least 1, got {getattr(self, name)}")
-        if self.width < 16 or self.height < 16:
-            raise InputError(f"image size must be at least 16x16 px, got {self.width}x{self.height}")
-        if not (np.isfinite(self.depth_noise_m) and self.depth_noise_m >= 0):
-            raise InputError(f"--noise-mm must be finite and non-negative, got {self.depth_noise_m * 1e3}")
-        if not (0.0 <= self.clutter <= 1.0):
-            raise InputError(f"--clutter must be a fraction between 0 and 1, got {self.clutter}")
-        if not self.split or "/" in self.split:
-            raise InputError(f"--split must be a folder name, got {self.split!r}")
 
 
 def _dump(path: Path, obj: Any) -> None:
@@ -163,7 +130,6 @@ def _write_scene(cfg: SynthConfig, scene_id: int, models: dict[int, SynthModel])
 
 def synth(cfg: SynthConfig) -> Path:
     """Write the synthetic BOP tree of `cfg` and return its root (cfg.out)."""
-    cfg.validate()
     out = Path(cfg.out)
     if out.exists() and not out.is_dir():
         raise InputError("output exists and is not a folder", out)
