@@ -11,8 +11,8 @@ import numpy as np
 from rich.console import Console
 
 from bopask.answers.formats import format_answer, target_points
-from bopask.commands.score import print_published
 from bopask.score.run import ScoreConfig, score
+from bopask.score.table import print_published
 from helpers_score import SIZE, make_out, write_predictions
 
 

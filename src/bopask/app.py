@@ -102,6 +102,8 @@ def _parameter(name: str, f: dataclasses.Field, annotation: Any) -> inspect.Para
         default = typer.Argument(..., help=meta["help"])
     else:
         value = ... if f.default is dataclasses.MISSING else f.default
+        if typing.get_origin(annotation) is typing.Literal:  # the config checks the choice and says what is wrong
+            annotation = str
         if meta.get("parse"):  # typed as text; None: the field's default
             annotation, value = (str | None), (... if value is ... else None)
         elif meta.get("negate"):  # `--no-progress`: a switch, off by default, that sets the field to False
@@ -146,22 +148,23 @@ def config_command(cli: typer.Typer, name: str, config_type: type, run: Callable
     None: no `--json`): it builds the config (which validates itself), runs `run(config)`, prints the
     result as one JSON object or through `show(result)` (`show(result, display_options)` with a
     `display`), and exits with `status(result)` (default 0)."""
-    specs = _cli_fields(config_type) + (_cli_fields(display) if display is not None else [])
-    names = [n for n, _, _ in specs]
-    assert len(names) == len(set(names)), f"{name}: a parameter declared twice in {names}"
-    params = [_parameter(*spec) for spec in specs]
+    shown = _cli_fields(display) if display is not None else []
+    names = [n for n, _, _ in _cli_fields(config_type) + shown]
+    assert len(names) == len(set(names)) and "json" not in names, f"{name}: a parameter declared twice in {names}"
+    params = [_parameter(*spec) for spec in _cli_fields(config_type)]
     if json_help is not None:
         params.append(inspect.Parameter("json", inspect.Parameter.KEYWORD_ONLY, annotation=bool,
                                         default=typer.Option(False, "--json", help=json_help)))
+    params += [_parameter(*spec) for spec in shown]
 
     def command(**values: Any) -> None:
         as_json = values.pop("json", False)
-        shown = None if display is None else _build(display, values)
+        options = None if display is None else _build(display, values)
         res = run(_build(config_type, values))
         if as_json:
             emit_json(res)
         else:
-            show(res) if display is None else show(res, shown)
+            show(res) if display is None else show(res, options)
         code = status(res) if status is not None else 0
         if code:
             raise typer.Exit(code)

@@ -61,9 +61,9 @@ def demo_cmd(out: Path = typer.Option(Path("out/demo"), help="folder for the dem
     """Run the whole pipeline on a built-in synthetic scene and print where the results are."""
     from rich.console import Console
 
-    from bopask.commands.score import print_table
     from bopask.predict.baseline import BaselineConfig
     from bopask.score.run import ScoreConfig, score
+    from bopask.score.table import print_table
 
     paths = demo(DemoConfig(out=out, seed=seed))
     con = Console()

@@ -12,7 +12,9 @@ from typing import Literal, get_args
 from bopask.answers.dialects import DIALECTS
 from bopask.answers.formats import STYLES
 from bopask.answers.records import iter_records
+from bopask.config import argument, option, text_or_none
 from bopask.errors import InputError
+from bopask.export.check import check_dataset
 from bopask.export.convert import Scene, convert_record, iter_by_type, read_manifest, scene_of, val_scenes
 from bopask.export.writers import HfParquetWriter, JsonArrayWriter, llava_row, sharegpt_row
 
@@ -26,21 +28,29 @@ BENCHMARKS = ("lmms-eval", "bop-ask-eval")
 class ExportConfig:
     """What `bopask export` writes: the trainer format, coordinate dialect, answer style and scene split."""
 
-    out: Path  # the folder `generate` wrote
-    format: Format = "llava"
-    coords: str | None = None  # a dialect of bopask.answers.dialects; None: as generated
-    style: str = "paper"  # paper | list
-    val_fraction: float = 0.1  # share of scenes in val
-    seed: int = 0
-    dest: Path | None = None  # default OUT/export/<format>
+    out: Path = argument("folder written by `bopask generate`")
+    format: Format = option("llava", "llava | sharegpt | hf | lmms-eval | bop-ask-eval")
+    coords: str | None = option(None, "pixel, normalized, per-mille, percent, or a -yx variant (default: as "
+                                "generated)", parse=text_or_none)
+    style: str = option("paper", "paper (BOP-Ask Table 1) | list")
+    val_fraction: float = option(0.1, "share of scenes in val")
+    seed: int = option(0, "seed of the train/val split of the scenes")
+    dest: Path | None = option(None, "output folder (default OUT/export/FORMAT)")
+
+    def __post_init__(self) -> None:
+        if self.format not in FORMATS:
+            raise InputError(f"unknown format {self.format!r}; choose one of {', '.join(FORMATS)}")
+        if self.style not in STYLES:
+            raise InputError(f"unknown style {self.style!r}; choose one of {', '.join(STYLES)}")
+        if self.coords is not None and self.coords not in DIALECTS:
+            raise InputError(f"unknown coordinate dialect {self.coords!r}; choose one of {', '.join(DIALECTS)}")
+        if not 0.0 <= self.val_fraction <= 1.0:
+            raise InputError(f"--val-fraction must be a share between 0 and 1, got {self.val_fraction}")
 
 
 def export(cfg: ExportConfig) -> dict:
     """Write the export; returns {"format", "coords", "style", "files": {split: path}, "counts": {split: n}}."""
-    if cfg.format not in FORMATS:
-        raise InputError(f"unknown format {cfg.format!r}; choose one of {', '.join(FORMATS)}")
-    if cfg.style not in STYLES:
-        raise InputError(f"unknown style {cfg.style!r}; choose one of {', '.join(STYLES)}")
+    check_dataset(cfg.out)
     manifest = read_manifest(cfg.out)
     src_dialect = manifest["config"].get("coords", "pixel")
     dialect, style = cfg.coords or src_dialect, cfg.style

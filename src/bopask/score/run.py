@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from bopask.config import argument, option
 from bopask.errors import InputError
 
 
@@ -15,12 +16,12 @@ from bopask.errors import InputError
 class ScoreConfig:
     """What `bopask score` scores: a predictions file against dataset qa, in a coordinate dialect (None: as asked)."""
 
-    predictions: Path
-    qa: Path
-    coords: str | None = None  # None: the dialect each question asks for
-    per_sample: Path | None = None
-    by: str | None = None  # "scene" | "dataset"
-    json: bool = False
+    predictions: Path = argument('JSONL of {"id", "prediction"} lines')
+    qa: Path = option(help="dataset written by `bopask generate` (holds qa/*.jsonl)")
+    coords: str | None = option(None, "coordinate dialect of the answers (default: as each question asks): "
+                                "pixel, normalized, per-mille, percent, or a -yx variant")
+    per_sample: Path | None = option(None, "write one JSONL line per scored answer")
+    by: str | None = option(None, "also break the scores down by scene or dataset")
 
     def __post_init__(self) -> None:
         from bopask.answers.dialects import DIALECTS

@@ -17,6 +17,7 @@ import numpy as np
 
 from bopask.answers.formats import POINT_TYPES, QA_TYPES, YES_NO_TYPES, target_points
 from bopask.answers.records import iter_records
+from bopask.config import argument, option
 from bopask.errors import InputError
 from bopask.io.images import read_json, read_rgb, write_png
 from bopask.progress import Progress
@@ -49,14 +50,26 @@ class ReportConfig:
     type; thumb_px: longest side of a thumbnail [px]; seed: the gallery's sample; coords: the
     predictions' coordinate dialect (None: as each question asked)."""
 
-    out: Path
-    predictions: Path | None = None
-    per_type: int = 12
-    worst: int = 6
+    out: Path = argument("dataset folder written by `bopask generate` (holds qa/)")
+    predictions: Path | None = option(None, 'JSONL of {"id", "prediction"} to score and show')
+    per_type: int = option(12, "gallery samples per question type")
+    worst: int = option(6, "worst cases shown per type (with --predictions)")
+    coords: str | None = option(None, "coordinate dialect of the predictions (default: as asked)")
+    seed: int = option(0, "seed of the gallery's sample")
     thumb_px: int = 640
-    seed: int = 0
-    coords: str | None = None
     progress: bool = True  # on stderr: images drawn, rate, time left
+
+    def __post_init__(self) -> None:
+        from bopask.answers.dialects import DIALECTS
+
+        manifest = Path(self.out) / "manifest.json"
+        if manifest.is_file() and not isinstance(read_json(manifest), dict):
+            raise InputError("not a manifest written by `bopask generate` (must be a JSON object)", manifest)
+        if self.coords is not None and self.coords not in DIALECTS:
+            raise InputError(f"unknown --coords {self.coords!r}; choose one of: {', '.join(DIALECTS)}")
+        for name in ("per_type", "worst"):
+            if getattr(self, name) < 0:
+                raise InputError(f"--{name.replace('_', '-')} must be at least 0, got {getattr(self, name)}")
 
 
 def gallery_ids(ids_by_type: Mapping[str, Sequence[str]], per_type: int, seed: int) -> list[str]:
