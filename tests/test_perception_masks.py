@@ -9,7 +9,8 @@ import pytest
 
 from bopask.errors import InputError
 from bopask.io.bop import BopDataset
-from bopask.perception.masks import MaskRCNNSegmenter, frame_masks, instance_image, instance_masks
+from bopask.perception.masks import frame_masks, instance_image, instance_masks
+from helpers_segmenters import MaskRCNNSegmenter
 
 
 def _iou(a: np.ndarray, b: np.ndarray) -> float:

@@ -1,5 +1,6 @@
-"""Grasp proposal backends: the antipodal sampler (default, no weights) and learned models that a user
-with local weights can plug in (Contact-GraspNet, M2T2). Nothing is ever downloaded."""
+"""Grasp proposal backends behind one protocol, for tests (no tests here; the package grasps with
+`bopask.grasp.api`): the antipodal sampler and an adapter for learned models with local weights
+(Contact-GraspNet, M2T2). Nothing is ever downloaded."""
 
 from __future__ import annotations
 
