@@ -14,6 +14,7 @@ import pytest
 import bopask.grasp.closing as closing
 import bopask.grasp.sampler as sampler
 from bopask.grasp.api import GraspConfig, _surface, warm_model_grasps
+from bopask.grasp.cache import GraspCache
 from bopask.grasp.closing import Closure, close_fingers
 from bopask.grasp.gripper import FRANKA_HAND
 from bopask.io.bop import BopDataset
@@ -39,7 +40,7 @@ def sampler_inputs(root: Path, monkeypatch: pytest.MonkeyPatch) -> list[tuple[tu
     with monkeypatch.context() as m:
         m.setattr(sampler, "close_fingers", recording)
         for oid in ds.models.obj_ids:
-            warm_model_grasps(ds.models.get(oid))
+            warm_model_grasps(ds.models.get(oid), GraspCache())
     return calls
 
 
@@ -48,7 +49,8 @@ def random_inputs(root: Path, n: int, seed: int) -> list[tuple[tuple, dict]]:
     ds, cfg, rng = BopDataset(root), GraspConfig(), np.random.default_rng(seed)
     out = []
     for oid in ds.models.obj_ids:
-        p, nrm, n_check, edge = _surface(SceneObject(oid, 0, np.eye(4), ds.models.get(oid)), cfg.n_points, cfg.seed)
+        p, nrm, n_check, edge = _surface(SceneObject(oid, 0, np.eye(4), ds.models.get(oid)), cfg.n_points, cfg.seed,
+                                         GraspCache())
         q, r = np.linalg.qr(rng.standard_normal((n, 3, 3)))
         R = q * np.sign(np.diagonal(r, axis1=1, axis2=2))[:, None, :]
         R[:, :, 2] *= np.sign(np.linalg.det(R))[:, None]  # proper rotations

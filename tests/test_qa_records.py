@@ -18,6 +18,7 @@ from bopask.geometry import transform_points
 from bopask.qa.config import GenerateConfig
 from bopask.qa.records import layout_records
 from bopask.render import render_scene
+from bopask.scene import CaptureInputs
 from helpers_qa import cluttered_layout
 
 
@@ -28,8 +29,8 @@ def test_rearrangement_record_of_a_boxed_in_target(schema_path: Path) -> None:
     view = lay.views[0]
     meshes = [(transform_points(view.T_cam_from_world, o.vertices_world()), o.model.faces) for o in lay.objects]
     ids = render_scene(meshes, view.K, view.width, view.height).instance_id
-    lay.meta |= {"instance_mask": np.where(ids >= 0, np.array([o.obj_id for o in lay.objects])[ids], 0),
-                 "capture_name": "cluttered"}
+    inst = np.where(ids >= 0, np.array([o.obj_id for o in lay.objects])[ids], 0)
+    lay.capture = CaptureInputs("cluttered", Path("depth.png"), "file", inst, [], {}, {})
     cfg = GenerateConfig(types=("rearrangement", "pose"), max_rearrangement=2)
     recs = layout_records(None, lay, cfg)
     validator = jsonschema.Draft202012Validator(json.loads(schema_path.read_text()))
@@ -41,7 +42,7 @@ def test_rearrangement_record_of_a_boxed_in_target(schema_path: Path) -> None:
     assert t["blockers"] and {b["obj_id"] for b in t["blockers"]} == {2, 3, 4, 5}
     for b in t["blockers"]:
         mask = cocomask.decode({"size": b["mask_rle"]["size"], "counts": b["mask_rle"]["counts"].encode()}) > 0
-        assert np.array_equal(mask, lay.meta["instance_mask"] == b["obj_id"])
+        assert np.array_equal(mask, inst == b["obj_id"])
         u, v = b["point_2d"]
         assert mask[int(v), int(u)]
     pts = json.loads(rearr[0]["answer"])["object markers"]

@@ -8,7 +8,6 @@ import signal
 import time
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -78,7 +77,7 @@ def test_one_pool_serves_every_map_of_an_open_engine() -> None:
 
 
 def _cached_in_child(models_dir: str, cache_dir: str, log: str, go) -> None:
-    from bopask.grasp.api import _model_cached
+    from bopask.grasp.cache import GraspCache
     from bopask.io.models import ModelSet
 
     def compute() -> tuple[np.ndarray]:
@@ -88,7 +87,7 @@ def _cached_in_child(models_dir: str, cache_dir: str, log: str, go) -> None:
         return (np.arange(5.0),)
 
     go.wait()
-    (val,) = _model_cached(SimpleNamespace(model=ModelSet(Path(models_dir), Path(cache_dir)).get(1)), ("k",), compute)
+    (val,) = GraspCache(cache_dir).model_arrays(ModelSet(Path(models_dir)).get(1), ("k",), compute)
     assert val.tolist() == [0, 1, 2, 3, 4]
 
 

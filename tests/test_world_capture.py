@@ -80,8 +80,8 @@ def test_capture_without_mask_segments_its_objects(capture_dir, tmp_path):
     for f in ("rgb.png", "depth.png", "camera.json"):
         shutil.copy(folder / f, tmp_path / f)
     lay = capture_layout(load_capture(tmp_path))
-    assert lay.meta["mask_source"] == "segmented"
-    seg = lay.meta["instance_mask"]
+    assert lay.capture.mask_source == "segmented"
+    seg = lay.capture.instance_mask
     truth = load_capture(folder).instance_mask
     ious = [max(((truth == i) & (seg == j)).sum() / ((truth == i) | (seg == j)).sum()
                 for j in np.unique(seg) if j) for i in np.unique(truth) if i]

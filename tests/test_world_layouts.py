@@ -70,21 +70,21 @@ def test_lmo_layouts_split_where_objects_move(lmo_root):
     skipped: list[FrameSkipped] = []
     lays = scene_layouts(ds, "test", 2, frames=frames, skipped=skipped)
     assert not skipped
-    assert sorted(im for lay in lays for im in lay.meta["frames"]) == frames
+    assert sorted(im for lay in lays for im in lay.frames) == frames
     sc = ds.scene("test", 2)
     dists = {im: _pair_dists(_centres(sc.frame(im), ds)) for im in frames}
     for lay in lays:
-        ims = lay.meta["frames"]
+        ims = lay.frames
         for a, b in combinations(ims, 2):  # inside a layout, inter-object distances are kept
             common = dists[a].keys() & dists[b].keys()
             assert max(abs(dists[a][k] - dists[b][k]) for k in common) < 0.03
         assert lay.world_source == ("depth" if 3 in ims else "models")
     for la, lb in combinations(lays, 2):  # across layouts, something moved
-        a, b = la.meta["frames"][0], lb.meta["frames"][0]
+        a, b = la.frames[0], lb.frames[0]
         common = dists[a].keys() & dists[b].keys()
         assert max(abs(dists[a][k] - dists[b][k]) for k in common) > 0.01
-    lay3 = next(lay for lay in lays if 3 in lay.meta["frames"])
-    assert lay3.meta["depth_frames"] == [3] and lay3.scene_points_world is not None
+    lay3 = next(lay for lay in lays if 3 in lay.frames)
+    assert lay3.depth_frames == [3] and lay3.scene_points_world is not None
     for o in lay3.objects:
         assert -0.02 <= o.aabb_world()[0][2] <= 0.02
 
@@ -116,4 +116,4 @@ def test_instances_without_a_mesh_file_are_left_out(synth_root, tmp_path):
     (root / "test").symlink_to(synth_root / "test")
     (lay,) = scene_layouts(BopDataset(root), "test", 0)
     assert lost not in {o.obj_id for o in lay.objects}
-    assert all(lost in m for m in lay.meta["missing_models"].values()) and lay.meta["missing_models"]
+    assert all(lost in m for m in lay.missing_models.values()) and lay.missing_models

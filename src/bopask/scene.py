@@ -9,12 +9,14 @@ dominant table edge, metres.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from bopask.geometry import invert_T, project, transform_points
 from bopask.io.bop import Frame
 from bopask.io.models import ModelSet, ObjectModel
+from bopask.world.plane import WorldEstimate
 
 
 @dataclass
@@ -78,6 +80,19 @@ class View:
         return project(transform_points(self.T_cam_from_world, points_world), self.K)
 
 
+@dataclass(frozen=True)
+class CaptureInputs:
+    """What a capture layout was made from (`bopask.world.capture.capture_layout`); ids are instance ids."""
+
+    name: str  # the capture folder's name
+    depth_path: Path
+    mask_source: str  # "file" (mask.png) or "segmented"
+    instance_mask: np.ndarray  # (H, W) int: the instance id of each pixel, 0 for none
+    objects_without_depth: list[int]  # left out: too few valid depth points
+    object_depth: dict[int, dict[str, float]]  # depth_coverage, core_coverage, kept_fraction (0–1) per instance
+    unreliable_depth: dict[int, str]  # kept but not grasped on: why its depth is not to be trusted
+
+
 @dataclass
 class Layout:
     """A static arrangement of objects seen from one or more views."""
@@ -87,7 +102,17 @@ class Layout:
     views: list[View]
     scene_points_world: np.ndarray | None = None  # (M, 3) [m] fused depth cloud (table and objects), if any
     world_source: str = "given"  # "given" (cam_R_w2c), "depth" (RANSAC plane), "models" (depth-free)
-    meta: dict = field(default_factory=dict)
+    world_fit: WorldEstimate | None = None  # the estimated world frame (None: the dataset's own)
+    depth_frames: list[int] = field(default_factory=list)  # im_ids whose depth the world frame was fitted to
+    depth_failed: str | None = None  # why the depth fit failed, when the posed models gave the frame instead
+    max_registration_dev_m: float = 0.0  # largest deviation of an object pose between the views [m]
+    missing_models: dict[int, list[int]] = field(default_factory=dict)  # im_id → obj_ids without a model file
+    capture: CaptureInputs | None = None  # a capture's inputs (None for BOP layouts)
+
+    @property
+    def frames(self) -> list[int]:
+        """The views' im_ids."""
+        return [v.im_id for v in self.views]
 
     def object_index(self, obj_id: int, gt_idx: int) -> int:
         """Index in `objects` of the object with this key; KeyError listing the keys when there is none."""

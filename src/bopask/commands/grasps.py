@@ -38,10 +38,11 @@ def grasps(cfg: GraspsConfig) -> dict:
         raise InputError(f"--top must be at least 1, got {cfg.top}")
     cap = load_capture(cfg.capture)
     layout = capture_layout(cap, seed=cfg.seed)  # without mask.png, on the segmented objects
-    ids = [o.obj_id for o in layout.objects]
-    source = "mask.png" if layout.meta["mask_source"] == "file" else "the segmented mask (no mask.png)"
+    ids, inputs = [o.obj_id for o in layout.objects], layout.capture
+    assert inputs is not None
+    source = "mask.png" if inputs.mask_source == "file" else "the segmented mask (no mask.png)"
     if cfg.object is not None and cfg.object not in ids:
-        why = "too few valid depth pixels" if cfg.object in layout.meta["objects_without_depth"] else f"not in {source}"
+        why = "too few valid depth pixels" if cfg.object in inputs.objects_without_depth else f"not in {source}"
         raise InputError(f"no object {cfg.object} with depth in {source} ({why}; have {ids})", cfg.capture / "mask.png")
     view = layout.views[0]
     T_cam_from_world = view.T_cam_from_world
@@ -56,13 +57,13 @@ def grasps(cfg: GraspsConfig) -> dict:
             rows.append({"T_cam_from_grasp": T_cam_from_grasp.tolist(), "width_m": g.width_m, "score": g.score,
                          "contacts_cam": transform_points(T_cam_from_world, g.contacts_world).tolist(),
                          "points_2d": keypoints_2d(T_cam_from_grasp, g.width_m, view.K, FRANKA_HAND)})
-        depth = layout.meta.get("object_depth", {}).get(obj.obj_id, {})
+        depth = inputs.object_depth.get(obj.obj_id, {})
         row = {"id": obj.obj_id, "grasps": rows, "depth_coverage": depth.get("depth_coverage"),
                "flagged": unreliable_depth(layout, i) is not None}
         out.append(row | ({} if rows else {"reason": no_grasp_reason(layout, i, FRANKA_HAND, gcfg)}))
     return {"gripper": FRANKA_HAND.spec_json(), "objects": out,
             "T_world_from_cam": np.asarray(view.T_world_from_cam).tolist(),
-            "objects_without_depth": layout.meta["objects_without_depth"], "mask_source": layout.meta["mask_source"]}
+            "objects_without_depth": inputs.objects_without_depth, "mask_source": inputs.mask_source}
 
 
 @app.command("grasps")

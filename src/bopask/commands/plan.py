@@ -89,10 +89,11 @@ def plan_command(cfg: PlanCommandConfig) -> dict:
     if not cfg.target.exists():
         raise InputError("does not exist", cfg.target)
     layout, view = _capture_layout(cfg) if is_capture_folder(cfg.target) else _bop_layout(cfg)
-    no_depth = [i for i in (cfg.from_id, cfg.to_id) if i in layout.meta.get("objects_without_depth", [])]
+    lacking = [] if layout.capture is None else layout.capture.objects_without_depth
+    no_depth = [i for i in (cfg.from_id, cfg.to_id) if i in lacking]
     if no_depth:  # in mask.png but dropped by capture_layout: say why rather than "no object"
         raise InputError(f"object {no_depth[0]} of mask.png has too few valid depth pixels to be used",
-                         layout.meta.get("depth_path", cfg.target))
+                         layout.capture.depth_path)
     if len(layout.objects) < 2:
         raise InputError(f"needs at least two objects, found {len(layout.objects)}", cfg.target)
     i = _object_index(layout, view, cfg.from_id, cfg.from_gt, "from", cfg.target)

@@ -61,14 +61,15 @@ def world(cfg: WorldConfig) -> dict:
         layouts = [resolve_frame(ds, FrameRef(cfg.split, cfg.scene, cfg.frame), lcfg)[0]]
     out: dict = {"layouts": [], "skipped": [{"frame": e.path, "reason": e.message} for e in skipped]}
     for lay in layouts:
-        meta = {k: lay.meta[k] for k in ("residual_m", "inliers", "depth_frames", "max_registration_dev_m")
-                if k in lay.meta}
+        fit = {} if lay.world_fit is None else {"residual_m": lay.world_fit.residual_m,
+                                                "inliers": lay.world_fit.inliers}
+        meta = fit | {"depth_frames": lay.depth_frames, "max_registration_dev_m": lay.max_registration_dev_m}
         out["layouts"].append({"key": lay.key, "world_source": lay.world_source, "objects": len(lay.objects),
                                "views": [{"im_id": v.im_id} | _view_json(v.T_world_from_cam) for v in lay.views]}
                               | meta)
     if cfg.frame is not None:
         lay = layouts[0]
-        out = _view_json(view_of(lay, cfg.frame).T_world_from_cam) | {"inliers": int(lay.meta.get("inliers", 0)),
+        out = _view_json(view_of(lay, cfg.frame).T_world_from_cam) | {"inliers": int(lay.world_fit.inliers if lay.world_fit else 0),
                                                            "source": lay.world_source} | out
     return out
 

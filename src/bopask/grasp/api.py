@@ -7,9 +7,6 @@ a single-view completion of the hidden side (`single_view`). World frame z-up, t
 
 from __future__ import annotations
 
-import hashlib
-import io
-from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -17,15 +14,15 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from bopask.geometry import invert_T, transform_points
+from bopask.grasp.cache import PROCESS_CACHE, GraspCache
 from bopask.grasp.collision import box_hits, crop_near, gripper_reach_m, lowest_z
 from bopask.grasp.gripper import FRANKA_HAND, Gripper, gripper_boxes
-from bopask.grasp.mesh_collision import MeshCollider
 from bopask.grasp.nms import nms, suppressed
 from bopask.grasp.sampler import GraspSet, SamplerParams, edge_flags, sample_grasps
-from bopask.grasp.single_view import complete_object
+from bopask.grasp.single_view import ObjectCloud, complete_object
 from bopask.grasp.types import Grasp
-from bopask.io.atomic import atomic_write_bytes, file_lock
 from bopask.io.models import ObjectModel
+from bopask.plan.shadow import shadow_points
 from bopask.scene import Layout, SceneObject
 
 OWN_POINTS_M = 0.005  # scene-cloud points this close to the grasped object's own points are that object
@@ -58,37 +55,11 @@ EDGE_RADIUS_M = 0.004  # a sample is at an edge when a facet this close turns mo
 EDGE_ANGLE_DEG = 45.0
 
 
-def _model_cached(obj: SceneObject, key: tuple, compute: Callable[[], tuple[np.ndarray, ...]]
-                  ) -> tuple[np.ndarray, ...]:
-    """`compute()` memoised on the model and, when the model has a cache_dir, on disk, so that worker
-    processes share it (once per dataset); keyed by the mesh itself and `key`."""
-    assert obj.model is not None
-    m = obj.model
-    if key in m._cache:
-        return m._cache[key]
-    if m.cache_dir is None:
-        m._cache[key] = tuple(compute())
-        return m._cache[key]
-    h = hashlib.sha1(repr(key).encode() + m.vertices_m.tobytes() + m.faces.tobytes()).hexdigest()[:24]
-    path = m.cache_dir / f"obj_{m.obj_id:06d}_{h}.npz"
-    # Locked: a worker needing a model another is computing waits for it instead of computing it again.
-    with file_lock(path.with_suffix(".lock")):
-        if path.is_file():
-            with np.load(path) as z:
-                m._cache[key] = tuple(z[f"a{i}"] for i in range(len(z.files)))
-            return m._cache[key]
-        val = tuple(compute())
-        buf = io.BytesIO()
-        np.savez(buf, **{f"a{i}": a for i, a in enumerate(val)})
-        atomic_write_bytes(path, buf.getvalue())
-    m._cache[key] = val
-    return val
-
-
-def _surface(obj: SceneObject, n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _surface(obj: SceneObject, n: int, seed: int, cache: GraspCache
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Surface samples (n, 3) [m, model frame] with unit normals averaged over NORMAL_RADIUS_M and over
     CHECK_RADIUS_M of surface (n, 3) each, and edge flags (n,) bool (facets facing the opposite way, the
-    far side of a thin wall, count in neither). Cached on the model."""
+    far side of a thin wall, count in neither). Cached per model."""
     assert obj.model is not None
 
     def compute() -> tuple[np.ndarray, ...]:
@@ -108,13 +79,14 @@ def _surface(obj: SceneObject, n: int, seed: int) -> tuple[np.ndarray, np.ndarra
         turned = (dist <= EDGE_RADIUS_M) & (dots > -0.5) & (dots < np.cos(np.deg2rad(EDGE_ANGLE_DEG)))
         return (np.asarray(p), out[0], out[1], turned.any(1))
 
-    return _model_cached(obj, ("grasp_surface", n, seed), compute)
+    return cache.model_arrays(obj.model, ("grasp_surface", n, seed), compute)
 
 
-def model_surface_samples(obj: SceneObject, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def model_surface_samples(obj: SceneObject, n: int, seed: int, cache: GraspCache | None = None
+                          ) -> tuple[np.ndarray, np.ndarray]:
     """Surface samples (n, 3) [m] of a mesh in its model frame and unit normals (n, 3): face normals
-    averaged over NORMAL_RADIUS_M of surface (exact on flat faces, smoothed on scanned ones). Cached on the model."""
-    p, nrm, _, _ = _surface(obj, n, seed)
+    averaged over NORMAL_RADIUS_M of surface (exact on flat faces, smoothed on scanned ones). Cached per model."""
+    p, nrm, _, _ = _surface(obj, n, seed, PROCESS_CACHE if cache is None else cache)
     return p, nrm
 
 
@@ -123,40 +95,43 @@ def _viewpoint(layout: Layout) -> np.ndarray | None:
     return layout.views[0].T_world_from_cam[:3, 3] if layout.views else None
 
 
-def _capture_cloud(layout: Layout, obj: SceneObject):
-    """Observed + completed cloud of a mesh-less object, cached in layout.meta per object key."""
-    cache = layout.meta.setdefault("grasp_clouds", {})
-    if obj.key not in cache:
+def _capture_cloud(layout: Layout, obj: SceneObject, cache: GraspCache) -> ObjectCloud:
+    """Observed + completed cloud of a mesh-less object, cached per layout and object key."""
+    clouds = cache.layout(layout).clouds
+    if obj.key not in clouds:
         vp = _viewpoint(layout)
         if vp is None:
             vp = obj.points_world.mean(0) + [0, 0, 1.0]  # no view: assume a camera above
-        cache[obj.key] = complete_object(obj.points_world, vp)
-    return cache[obj.key]
+        clouds[obj.key] = complete_object(obj.points_world, vp)
+    return clouds[obj.key]
 
 
-def collision_points_world(layout: Layout, obj_index: int, cfg: GraspConfig) -> np.ndarray:
+def collision_points_world(layout: Layout, obj_index: int, cfg: GraspConfig, cache: GraspCache | None = None
+                           ) -> np.ndarray:
     """Points (M, 3) [m, world] standing for object obj_index in collision tests (mesh samples or the
     completed cloud)."""
+    cache = PROCESS_CACHE if cache is None else cache
     obj = layout.objects[obj_index]
     if obj.model is not None:
-        p, _ = model_surface_samples(obj, cfg.n_collision_points, cfg.seed)
+        p, _ = model_surface_samples(obj, cfg.n_collision_points, cfg.seed, cache)
         return transform_points(obj.T_world_from_model, p)
-    return _capture_cloud(layout, obj).points
+    return _capture_cloud(layout, obj, cache).points
 
 
-def _local_grasps(layout: Layout, obj: SceneObject, gripper: Gripper, cfg: GraspConfig) -> GraspSet:
+def _local_grasps(layout: Layout, obj: SceneObject, gripper: Gripper, cfg: GraspConfig, cache: GraspCache
+                  ) -> GraspSet:
     """Grasps in the world frame before table, preference, NMS and neighbour tests."""
     params = cfg.sampler_params()
     if obj.model is not None:
         def compute() -> tuple[np.ndarray, ...]:
-            p, n, n_check, edge = _surface(obj, cfg.n_points, cfg.seed)
+            p, n, n_check, edge = _surface(obj, cfg.n_points, cfg.seed, cache)
             gs = sample_grasps(p, n, gripper, params, np.random.default_rng([cfg.seed, obj.obj_id]),
                                pair_points=~edge, check_normals=n_check, edge_points=edge)
             return tuple(getattr(gs, f.name) for f in fields(GraspSet))
 
-        arrays = _model_cached(obj, ("grasp_set", gripper, params, cfg.n_points, cfg.seed), compute)
+        arrays = cache.model_arrays(obj.model, ("grasp_set", gripper, params, cfg.n_points, cfg.seed), compute)
         return GraspSet(*arrays).transformed(obj.T_world_from_model)
-    cloud = _capture_cloud(layout, obj)
+    cloud = _capture_cloud(layout, obj, cache)
     if len(cloud.points) < 10:
         return GraspSet(np.zeros((0, 4, 4)), np.zeros(0), np.zeros((0, 2, 3)), np.zeros((0, 2, 3)), np.zeros(0))
     edge = edge_flags(cloud.points, cloud.normals, EDGE_RADIUS_M, EDGE_ANGLE_DEG)
@@ -186,24 +161,25 @@ def _to_grasps(gs: GraspSet, score: np.ndarray) -> list[Grasp]:
             for i in range(len(gs))]
 
 
-def _cached(layout: Layout, obj_index: int, what: str, gripper: Gripper, cfg: GraspConfig, make):
-    """layout.meta cache per object, pose, gripper and config (grasps and blockers of a layout share it)."""
+def _cached(layout: Layout, obj_index: int, what: str, gripper: Gripper, cfg: GraspConfig, make, cache: GraspCache):
+    """Cached per layout, object, pose, gripper and config (grasps and blockers of a layout share it)."""
     obj = layout.objects[obj_index]
     key = (what, obj.key, np.asarray(obj.T_world_from_model).tobytes(), gripper, replace(cfg, top_k=0))
-    cache = layout.meta.setdefault("grasp_cache", {})
-    if key not in cache:
-        cache[key] = make()
-    return cache[key]
+    sets = cache.layout(layout).sets
+    if key not in sets:
+        sets[key] = make()
+    return sets[key]
 
 
-def scored_set(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND, cfg: GraspConfig | None = None
-               ) -> tuple[GraspSet, np.ndarray]:
+def scored_set(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND, cfg: GraspConfig | None = None,
+               cache: GraspCache | None = None) -> tuple[GraspSet, np.ndarray]:
     """All table-collision-free grasps on object obj_index (world) and their final scores (G,), best
     first, before NMS and before any test against the other objects."""
     cfg = cfg or GraspConfig()
+    cache = PROCESS_CACHE if cache is None else cache
 
     def make() -> tuple[GraspSet, np.ndarray]:
-        gs = _local_grasps(layout, layout.objects[obj_index], gripper, cfg)
+        gs = _local_grasps(layout, layout.objects[obj_index], gripper, cfg, cache)
         if len(gs) == 0:
             return gs, np.zeros(0)
         free = lowest_z(gs.T_frame_from_grasp, gripper.opening_m(gs.width_m), gripper) >= cfg.table_clearance_m
@@ -212,57 +188,49 @@ def scored_set(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND, c
         order = np.argsort(-score, kind="stable")
         return gs.take(order), score[order]
 
-    return _cached(layout, obj_index, "scored", gripper, cfg, make)
+    return _cached(layout, obj_index, "scored", gripper, cfg, make, cache)
 
 
-def candidate_set(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND, cfg: GraspConfig | None = None
-                  ) -> tuple[GraspSet, np.ndarray]:
+def candidate_set(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND, cfg: GraspConfig | None = None,
+                  cache: GraspCache | None = None) -> tuple[GraspSet, np.ndarray]:
     """`grasp_candidates` as arrays: the GraspSet (world) and final scores (G,), best first."""
     cfg = cfg or GraspConfig()
+    cache = PROCESS_CACHE if cache is None else cache
 
     def make() -> tuple[GraspSet, np.ndarray]:
-        gs, score = scored_set(layout, obj_index, gripper, cfg)
+        gs, score = scored_set(layout, obj_index, gripper, cfg, cache)
         keep = nms(gs.T_frame_from_grasp, score, cfg.nms_distance_m, cfg.nms_angle_deg)
         return gs.take(keep), score[keep]
 
-    return _cached(layout, obj_index, "nms", gripper, cfg, make)
+    return _cached(layout, obj_index, "nms", gripper, cfg, make, cache)
 
 
 def grasp_candidates(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND,
-                     cfg: GraspConfig | None = None) -> list[Grasp]:
+                     cfg: GraspConfig | None = None, cache: GraspCache | None = None) -> list[Grasp]:
     """Scored, force-closure, NMS'ed, table-collision-free grasps on object obj_index, best first,
     before any test against the other objects."""
-    gs, score = candidate_set(layout, obj_index, gripper, cfg)
+    gs, score = candidate_set(layout, obj_index, gripper, cfg, cache)
     return _to_grasps(gs, score)
 
 
-def _collider(obj: SceneObject) -> MeshCollider:
-    """The object's mesh as a MeshCollider (model frame), cached on the model."""
-    assert obj.model is not None
-    if "grasp_collider" not in obj.model._cache:
-        obj.model._cache["grasp_collider"] = MeshCollider(obj.model.vertices_m, obj.model.faces)
-    return obj.model._cache["grasp_collider"]
+def _cloud_tree(layout: Layout, obj: SceneObject, cache: GraspCache) -> tuple[np.ndarray, cKDTree | None]:
+    """A mesh-less object's collision points (M, 3) [m, world] and their KD-tree, cached per layout."""
+    trees = cache.layout(layout).cloud_trees
+    if obj.key not in trees:
+        pts = _capture_cloud(layout, obj, cache).points
+        trees[obj.key] = (pts, cKDTree(pts) if len(pts) else None)
+    return trees[obj.key]
 
 
-def _cloud_tree(layout: Layout, obj: SceneObject, cfg: GraspConfig) -> tuple[np.ndarray, cKDTree]:
-    """A mesh-less object's collision points (M, 3) [m, world] and their KD-tree, cached in layout.meta."""
-    cache = layout.meta.setdefault("grasp_cloud_trees", {})
-    if obj.key not in cache:
-        pts = _capture_cloud(layout, obj).points
-        cache[obj.key] = (pts, cKDTree(pts) if len(pts) else None)
-    return cache[obj.key]
-
-
-def _obstacle_tree(layout: Layout, obj: SceneObject, cfg: GraspConfig) -> tuple[np.ndarray, cKDTree | None]:
+def _obstacle_tree(layout: Layout, obj: SceneObject, cfg: GraspConfig, cache: GraspCache
+                   ) -> tuple[np.ndarray, cKDTree | None]:
     """A mesh-less neighbour as an obstacle: its completed cloud, plus, when part of that is a guess no
     measurement pins down, the camera's shadow behind its measured points (to the table, or as far
     horizontally as the completed object is wide, at most cfg.shadow_m: its unseen back may be anywhere
-    there), (M, 3) [m, world] and their KD-tree, cached in layout.meta."""
-    from bopask.plan.shadow import shadow_points
-
-    cache = layout.meta.setdefault("grasp_obstacle_trees", {})
-    if obj.key not in cache:
-        cloud = _capture_cloud(layout, obj)
+    there), (M, 3) [m, world] and their KD-tree, cached per layout."""
+    trees = cache.layout(layout).obstacle_trees
+    if obj.key not in trees:
+        cloud = _capture_cloud(layout, obj, cache)
         pts = cloud.points
         vp = _viewpoint(layout)
         guessed = cloud.supported is not None and not cloud.supported.all()  # a fitted axis needs no shadow
@@ -270,17 +238,17 @@ def _obstacle_tree(layout: Layout, obj: SceneObject, cfg: GraspConfig) -> tuple[
             extent = min(float(np.ptp(pts[:, :2], axis=0).max()), cfg.shadow_m) if len(pts) else cfg.shadow_m
             shadow = shadow_points(obj.points_world, vp, extent, SHADOW_STEP_M)
             pts = np.concatenate([pts, shadow[shadow[:, 2] > cfg.table_clearance_m]])
-        cache[obj.key] = (pts, cKDTree(pts) if len(pts) else None)
-    return cache[obj.key]
+        trees[obj.key] = (pts, cKDTree(pts) if len(pts) else None)
+    return trees[obj.key]
 
 
-def _object_radius(layout: Layout, j: int, cfg: GraspConfig) -> tuple[np.ndarray, float]:
+def _object_radius(layout: Layout, j: int, cache: GraspCache) -> tuple[np.ndarray, float]:
     """Centre (3,) [m, world] and radius [m] of a ball holding object j."""
     obj = layout.objects[j]
     if obj.model is not None:
         lo, hi = obj.model.vertices_m.min(0), obj.model.vertices_m.max(0)
         return transform_points(obj.T_world_from_model, ((lo + hi) / 2)[None])[0], float(np.linalg.norm(hi - lo) / 2)
-    pts = _cloud_tree(layout, obj, cfg)[0]
+    pts = _cloud_tree(layout, obj, cache)[0]
     if len(pts) == 0:
         return np.zeros(3), -np.inf
     c = (pts.min(0) + pts.max(0)) / 2
@@ -288,7 +256,7 @@ def _object_radius(layout: Layout, j: int, cfg: GraspConfig) -> tuple[np.ndarray
 
 
 def _hits_per_object(layout: Layout, obj_index: int, T: np.ndarray, width_m: np.ndarray, gripper: Gripper,
-                     cfg: GraspConfig) -> np.ndarray:
+                     cfg: GraspConfig, cache: GraspCache) -> np.ndarray:
     """(G, n_objects) bool: which other objects each grasp's gripper boxes (fingers open, palm, corridor)
     meet. Meshes are tested exactly (`MeshCollider`, to 1 mm), mesh-less objects by their points."""
     out = np.zeros((len(T), len(layout.objects)), bool)
@@ -300,13 +268,13 @@ def _hits_per_object(layout: Layout, obj_index: int, T: np.ndarray, width_m: np.
     for j in range(len(layout.objects)):
         if j == obj_index:
             continue
-        centre, radius = _object_radius(layout, j, cfg)
+        centre, radius = _object_radius(layout, j, cache)
         near = np.flatnonzero(np.linalg.norm(T[:, :3, 3] - centre, axis=1) <= reach + radius)
         if len(near) == 0:
             continue
         obj = layout.objects[j]
         if obj.model is None:
-            pts, tree = _obstacle_tree(layout, obj, cfg)
+            pts, tree = _obstacle_tree(layout, obj, cfg, cache)
             if tree is not None:
                 local = crop_near(pts, T[near], gripper, tree)
                 out[near, j] = box_hits(T[near], opening[near], local, gripper).any(1)
@@ -314,55 +282,59 @@ def _hits_per_object(layout: Layout, obj_index: int, T: np.ndarray, width_m: np.
         T_mg = invert_T(obj.T_world_from_model) @ T[near]  # (n, 4, 4) model from grasp
         R = np.repeat(T_mg[:, None, :3, :3], c_box.shape[1], axis=1)  # (n, 4, 3, 3)
         centres = np.einsum("nij,nbj->nbi", T_mg[:, :3, :3], c_box[near]) + T_mg[:, None, :3, 3]
-        hit = _collider(obj).boxes_hit(R.reshape(-1, 3, 3), centres.reshape(-1, 3), h_box[near].reshape(-1, 3),
+        hit = cache.collider(obj.model).boxes_hit(R.reshape(-1, 3, 3), centres.reshape(-1, 3), h_box[near].reshape(-1, 3),
                                        cfg.collision_tol_m)
         out[near, j] = hit.reshape(len(near), -1).any(1)
     return out
 
 
 def colliding_objects(layout: Layout, obj_index: int, grasp: Grasp, gripper: Gripper = FRANKA_HAND,
-                      cfg: GraspConfig | None = None) -> list[int]:
+                      cfg: GraspConfig | None = None, cache: GraspCache | None = None) -> list[int]:
     """Indices into layout.objects of the other objects that the gripper (fingers, palm, approach
     corridor) intersects when it executes `grasp` on object obj_index."""
-    return colliding_objects_batch(layout, obj_index, [grasp], gripper, cfg)[0]
+    return colliding_objects_batch(layout, obj_index, [grasp], gripper, cfg, cache)[0]
 
 
 def colliding_objects_batch(layout: Layout, obj_index: int, grasps: list[Grasp], gripper: Gripper = FRANKA_HAND,
-                            cfg: GraspConfig | None = None) -> list[list[int]]:
+                            cfg: GraspConfig | None = None, cache: GraspCache | None = None) -> list[list[int]]:
     """`colliding_objects` for many grasps at once: per grasp, the sorted indices of the other objects hit."""
     if not grasps:
         return []
     T = np.stack([g.T_world_from_grasp for g in grasps])
     w = np.array([g.width_m for g in grasps])
-    hits = _hits_per_object(layout, obj_index, T, w, gripper, cfg or GraspConfig())
+    hits = _hits_per_object(layout, obj_index, T, w, gripper, cfg or GraspConfig(),
+                            PROCESS_CACHE if cache is None else cache)
     return [[int(j) for j in np.flatnonzero(row)] for row in hits]
 
 
 def _scene_cloud_hits(layout: Layout, obj_index: int, T: np.ndarray, width_m: np.ndarray, gripper: Gripper,
-                      cfg: GraspConfig) -> np.ndarray:
+                      cfg: GraspConfig, cache: GraspCache) -> np.ndarray:
     """(G,) bool: the gripper meets the measured scene cloud (the grasped object and the table excluded)."""
     if layout.scene_points_world is None or len(T) == 0:
         return np.zeros(len(T), bool)
-    if "grasp_scene_tree" not in layout.meta:
-        layout.meta["grasp_scene_tree"] = cKDTree(layout.scene_points_world)
-    pts = crop_near(layout.scene_points_world, T, gripper, layout.meta["grasp_scene_tree"])
+    memo = cache.layout(layout)
+    if memo.scene_tree is None:
+        memo.scene_tree = cKDTree(layout.scene_points_world)
+    pts = crop_near(layout.scene_points_world, T, gripper, memo.scene_tree)
     pts = pts[pts[:, 2] > cfg.table_clearance_m + 0.003]  # the table is the plane z = 0, tested exactly
     obj = layout.objects[obj_index]
     if len(pts) and obj.model is not None:
-        own = _collider(obj)
+        own = cache.collider(obj.model)
         local = transform_points(invert_T(obj.T_world_from_model), pts)
         pts = pts[(own.distance(local) > OWN_POINTS_M) & ~own.inside(local)]
     elif len(pts):
-        tree = _cloud_tree(layout, obj, cfg)[1]
+        tree = _cloud_tree(layout, obj, cache)[1]
         if tree is not None:
             pts = pts[tree.query(pts)[0] > OWN_POINTS_M]
     return box_hits(T, gripper.opening_m(width_m), pts, gripper).any(1)
 
 
 def unreliable_depth(layout: Layout, obj_index: int) -> str | None:
-    """Why a capture object's depth cannot be grasped on (meta["unreliable_depth"] of `capture_layout`), or None."""
+    """Why a capture object's depth cannot be grasped on (`CaptureInputs.unreliable_depth`), or None."""
     obj = layout.objects[obj_index]
-    return layout.meta.get("unreliable_depth", {}).get(obj.obj_id) if obj.model is None else None
+    if obj.model is not None or layout.capture is None:
+        return None
+    return layout.capture.unreliable_depth.get(obj.obj_id)
 
 
 def narrowest_width_m(xy: np.ndarray, step_deg: float = 2.0) -> float:
@@ -375,38 +347,41 @@ def narrowest_width_m(xy: np.ndarray, step_deg: float = 2.0) -> float:
     return float(np.ptp(proj, axis=0).min())
 
 
-def no_grasp_reason(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND, cfg: GraspConfig | None = None
-                    ) -> str:
+def no_grasp_reason(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND, cfg: GraspConfig | None = None,
+                    cache: GraspCache | None = None) -> str:
     """Why object obj_index has no grasp: its depth is unreliable, it is too wide, no antipodal pair fits,
     every candidate meets the table, or all collide with the scene (checked in that order)."""
     cfg = cfg or GraspConfig()
+    cache = PROCESS_CACHE if cache is None else cache
     why = unreliable_depth(layout, obj_index)
     if why:
         return why
     obj = layout.objects[obj_index]
     if obj.model is None:
-        pts = _capture_cloud(layout, obj).points
+        pts = _capture_cloud(layout, obj, cache).points
         if len(pts) < 10:
             return f"too little depth: {len(pts)} points"
         w = narrowest_width_m(pts[:, :2])
-        if w > gripper.max_width_m and len(_local_grasps(layout, obj, gripper, cfg)) == 0:
+        if w > gripper.max_width_m and len(_local_grasps(layout, obj, gripper, cfg, cache)) == 0:
             return f"too wide for the gripper: {w:.2f} m at its narrowest"
-    if len(_local_grasps(layout, obj, gripper, cfg)) == 0:
+    if len(_local_grasps(layout, obj, gripper, cfg, cache)) == 0:
         return "no antipodal contact pair fits the gripper"
-    if len(scored_set(layout, obj_index, gripper, cfg)[0]) == 0:
+    if len(scored_set(layout, obj_index, gripper, cfg, cache)[0]) == 0:
         return "every candidate meets the table"
     return "all candidates collide"
 
 
-def object_grasps(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND, cfg: GraspConfig | None = None
-                  ) -> list[Grasp]:
+def object_grasps(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND, cfg: GraspConfig | None = None,
+                  cache: GraspCache | None = None) -> list[Grasp]:
     """The best cfg.top_k grasps on object obj_index that collide with nothing (other objects, the table,
     the scene cloud), NMS'ed among themselves: a colliding grasp suppresses no free one. Best first;
-    deterministic for cfg.seed. None for an object whose depth is unreliable (`unreliable_depth`)."""
+    deterministic for cfg.seed. None for an object whose depth is unreliable (`unreliable_depth`). `cache`:
+    where derived data is kept (default: the process's, in memory)."""
     cfg = cfg or GraspConfig()
+    cache = PROCESS_CACHE if cache is None else cache
     if unreliable_depth(layout, obj_index):
         return []
-    gs, score = scored_set(layout, obj_index, gripper, cfg)
+    gs, score = scored_set(layout, obj_index, gripper, cfg, cache)
     T_all = gs.T_frame_from_grasp
     keep: list[int] = []
     start, chunk = 0, max(16, 4 * cfg.top_k)
@@ -414,8 +389,8 @@ def object_grasps(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND
         idx = np.arange(start, min(len(gs), start + chunk))
         idx = idx[~suppressed(T_all[keep], T_all[idx], cfg.nms_distance_m, cfg.nms_angle_deg)]
         T, w = T_all[idx], gs.width_m[idx]
-        bad = _hits_per_object(layout, obj_index, T, w, gripper, cfg).any(1) | _scene_cloud_hits(
-            layout, obj_index, T, w, gripper, cfg)
+        bad = _hits_per_object(layout, obj_index, T, w, gripper, cfg, cache).any(1) | _scene_cloud_hits(
+            layout, obj_index, T, w, gripper, cfg, cache)
         for k in idx[~bad]:
             if len(keep) < cfg.top_k and not suppressed(T_all[keep], T_all[k:k + 1], cfg.nms_distance_m,
                                                         cfg.nms_angle_deg)[0]:
@@ -429,9 +404,10 @@ __all__ = ["GraspConfig", "grasp_candidates", "no_grasp_reason", "unreliable_dep
            "candidate_set", "scored_set", "approach_preference", "collision_points_world"]
 
 
-def warm_model_grasps(model: ObjectModel, gripper: Gripper = FRANKA_HAND, cfg: GraspConfig | None = None) -> None:
+def warm_model_grasps(model: ObjectModel, cache: GraspCache, gripper: Gripper = FRANKA_HAND,
+                      cfg: GraspConfig | None = None) -> None:
     """Compute (or load) a model's model-frame grasp candidates (and the surface samples they come from) into
-    its cache, so that every layout, instance and worker process reuses them."""
+    `cache`, so that every layout, instance and (through its folder) worker process reuses them."""
     cfg = cfg or GraspConfig()
     obj = SceneObject(model.obj_id, 0, np.eye(4), model)
-    _local_grasps(Layout("warm", [obj], []), obj, gripper, cfg)
+    _local_grasps(Layout("warm", [obj], []), obj, gripper, cfg, cache)

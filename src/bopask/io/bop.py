@@ -380,10 +380,8 @@ class Scene:
 class BopDataset:
     """A BOP dataset root: `models/` (or `models_eval/`) and split folders of scene folders."""
 
-    def __init__(self, root: str | Path, name: str | None = None, cache_dir: str | Path | None = None) -> None:
-        """cache_dir: where the models' derived arrays persist (shared by worker processes); None: memory only."""
+    def __init__(self, root: str | Path, name: str | None = None) -> None:
         self.root = Path(root)
-        self.cache_dir = None if cache_dir is None else Path(cache_dir)
         if not self.root.is_dir():
             raise InputError("dataset root is not a folder", self.root)
         self.name = name or self.root.name
@@ -394,7 +392,7 @@ class BopDataset:
         """The object models (models/ preferred; models_eval/ when that is all there is)."""
         for sub in ("models", "models_eval"):
             if present(self.root / sub / "models_info.json"):
-                return ModelSet(self.root / sub, self.cache_dir)
+                return ModelSet(self.root / sub)
         raise InputError("no models/models_info.json", self.root / "models")
 
     @property

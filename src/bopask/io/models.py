@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
@@ -81,8 +81,6 @@ class ObjectModel:
     faces: np.ndarray  # (F, 3) int64
     info: ModelInfo
     vertex_colors: np.ndarray | None = None  # (V, 3) uint8
-    cache_dir: Path | None = None  # where derived arrays (grasp candidates, surface samples) persist, if anywhere
-    _cache: dict = field(default_factory=dict, repr=False)
 
     @cached_property
     def mesh(self) -> trimesh.Trimesh:
@@ -146,10 +144,8 @@ def write_ply(path: Path, vertices: np.ndarray, faces: np.ndarray, normals: np.n
 class ModelSet:
     """The models/ folder of a BOP dataset: info read at once, meshes loaded on first use."""
 
-    def __init__(self, models_dir: Path, cache_dir: Path | None = None) -> None:
-        """cache_dir: a folder where each model's derived arrays persist across processes (None: memory only)."""
+    def __init__(self, models_dir: Path) -> None:
         self.dir = Path(models_dir)
-        self.cache_dir = None if cache_dir is None else Path(cache_dir)
         info_path = self.dir / "models_info.json"
         raw = read_json(info_path)
         if not isinstance(raw, dict):
@@ -184,7 +180,7 @@ class ModelSet:
             if not 1 / MAX_EXTENT_RATIO <= ratio <= MAX_EXTENT_RATIO:
                 raise InputError(f"mesh extent is {ratio:.3g} x object {obj_id}'s size in models_info.json: "
                                  "the PLY must be in millimetres, as the info", self.path(obj_id))
-            self._models[obj_id] = ObjectModel(obj_id, v * 1e-3, f, self.info[obj_id], c, self.cache_dir)
+            self._models[obj_id] = ObjectModel(obj_id, v * 1e-3, f, self.info[obj_id], c)
         return self._models[obj_id]
 
 

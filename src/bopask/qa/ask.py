@@ -15,6 +15,7 @@ from bopask.io.atomic import atomic_write_bytes, atomic_write_text
 from bopask.io.images import HIGH_BIT_MODES, png_bytes
 from bopask.qa.config import GenerateConfig
 from bopask.qa.records import layout_records
+from bopask.scene import Layout
 
 if TYPE_CHECKING:
     from bopask.io.capture import Capture
@@ -36,15 +37,14 @@ def ask(cfg: AskConfig) -> list[dict]:
 
     cap = load_capture(cfg.capture)
     layout = capture_layout(cap, cfg.qa.seed)  # without mask.png, on the segmented objects
-    layout.meta |= {"capture_name": cap.path.resolve().name}
     qa = replace(cfg.qa, dataset_name=cfg.qa.dataset_name or "capture")
     recs = layout_records(None, layout, qa)
     if cfg.out is not None:
-        _write_out(Path(cfg.out), cap, recs, qa, layout.meta)
+        _write_out(Path(cfg.out), cap, recs, qa, layout)
     return recs
 
 
-def _write_out(out: Path, cap: Capture, recs: list[dict], qa: GenerateConfig, meta: dict) -> None:
+def _write_out(out: Path, cap: Capture, recs: list[dict], qa: GenerateConfig, layout: Layout) -> None:
     """OUT/images/..., OUT/qa/<type>.jsonl and OUT/manifest.json (last), each through a temporary file
     renamed into place, so an interrupted `ask` leaves no half-written file."""
     src = next(p for p in (cap.path / "rgb.png", cap.path / "rgb.jpg", cap.path / "rgb.jpeg") if p.is_file())
@@ -58,6 +58,14 @@ def _write_out(out: Path, cap: Capture, recs: list[dict], qa: GenerateConfig, me
         atomic_write_text(out / "qa" / f"{t}.jsonl", "".join(json.dumps(r) + "\n" for r in recs if r["type"] == t))
     counts = {t: sum(r["type"] == t for r in recs) for t in QA_TYPES}
     manifest = {"tool": "bopask ask", "capture": str(cap.path), "config": qa.to_json(), "counts": counts,
-                "layout": {k: meta[k] for k in ("world", "residual_m", "inliers", "camera_height_m",
-                                                "objects_without_depth", "mask_source") if k in meta}}
+                "layout": _layout_json(layout)}
     atomic_write_text(out / "manifest.json", json.dumps(manifest, indent=1, default=str) + "\n")
+
+
+def _layout_json(layout: Layout) -> dict:
+    """The manifest's account of the capture's layout: its world frame and which objects it has depth of."""
+    est, inputs = layout.world_fit, layout.capture
+    assert est is not None and inputs is not None, "a capture layout"
+    return {"world": est.to_json(), "residual_m": est.residual_m, "inliers": est.inliers,
+            "camera_height_m": est.camera_height_m, "objects_without_depth": inputs.objects_without_depth,
+            "mask_source": inputs.mask_source}

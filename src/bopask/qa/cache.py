@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bopask.grasp.cache import GraspCache
 from bopask.grasp.gripper import FRANKA_HAND
 from bopask.grasp.types import Grasp
 from bopask.io.models import ModelSet
@@ -13,12 +14,15 @@ from bopask.scene import Layout
 
 
 class LayoutCache:
-    """Lazy, memoised grasps / blockers / paths of one layout (seeded from the config seed and layout key)."""
+    """Lazy, memoised grasps / blockers / paths of one layout (seeded from the config seed and layout key);
+    `grasp_cache`: where the grasp code keeps what it derives (default: the process's, in memory)."""
 
-    def __init__(self, layout: Layout, seed: int, models: ModelSet | None) -> None:
+    def __init__(self, layout: Layout, seed: int, models: ModelSet | None, grasp_cache: GraspCache | None = None
+                 ) -> None:
         self.layout = layout
         self.seed = seed
         self.models = models
+        self.grasp_cache = grasp_cache
         self._grasps: dict[int, list[Grasp]] = {}
         self._blockers: dict[int, list[int] | None] = {}
         self._paths: dict[tuple[int, int], np.ndarray | None] = {}
@@ -29,7 +33,7 @@ class LayoutCache:
         if i not in self._grasps:
             from bopask.grasp.api import object_grasps
 
-            self._grasps[i] = list(object_grasps(self.layout, i, FRANKA_HAND))
+            self._grasps[i] = list(object_grasps(self.layout, i, FRANKA_HAND, cache=self.grasp_cache))
         return self._grasps[i]
 
     def blockers(self, i: int) -> list[int] | None:
@@ -37,7 +41,7 @@ class LayoutCache:
         if i not in self._blockers:
             from bopask.relations.blockers import blockers_of
 
-            self._blockers[i] = blockers_of(self.layout, i, FRANKA_HAND)
+            self._blockers[i] = blockers_of(self.layout, i, FRANKA_HAND, self.grasp_cache)
         return self._blockers[i]
 
     def path(self, i: int, j: int) -> np.ndarray | None:

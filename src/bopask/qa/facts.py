@@ -84,7 +84,7 @@ class ViewFacts:
 def _visible_masks(f: ViewFacts, models: ModelSet | None) -> np.ndarray:
     fr = f.view.frame
     if fr is None:
-        inst = f.layout.meta.get("instance_mask")
+        inst = None if f.layout.capture is None else f.layout.capture.instance_mask
         if inst is None:
             raise ValueError(f"layout {f.layout.key}: capture view without an instance mask")
         return np.stack([np.asarray(inst) == oid for oid in f.obj_id])

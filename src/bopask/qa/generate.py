@@ -27,6 +27,7 @@ from pathlib import Path
 from bopask import __version__
 from bopask.answers.formats import QA_TYPES
 from bopask.errors import FrameSkipped, InputError
+from bopask.grasp.cache import GraspCache
 from bopask.io.atomic import atomic_copy, atomic_write_bytes, atomic_write_text
 from bopask.io.bop import BopDataset, present, with_sensor
 from bopask.io.images import png_bytes, read_rgb
@@ -70,9 +71,9 @@ class Unit:
 
 
 @lru_cache(maxsize=4)
-def _dataset(root: str, name: str | None, cache_dir: str | None = None) -> BopDataset:
+def _dataset(root: str, name: str | None) -> BopDataset:
     # One reader per process (forked workers inherit the parent's), so scenes and models are parsed once.
-    return BopDataset(root, name=name, cache_dir=cache_dir)
+    return BopDataset(root, name=name)
 
 
 def model_cache_dir(cfg: GenerateConfig) -> str:
@@ -80,11 +81,17 @@ def model_cache_dir(cfg: GenerateConfig) -> str:
     return str(Path(cfg.out) / ".cache" / "models")
 
 
+@lru_cache(maxsize=4)
+def _grasp_cache(folder: str) -> GraspCache:
+    # One per process and run folder, beside `_dataset`'s models: what one unit derives the next reuses.
+    return GraspCache(folder)
+
+
 def warm_job(cfg: GenerateConfig, obj_id: int) -> int:
     """Compute and persist one model's model-frame grasp candidates (a unit of the warm-up)."""
     from bopask.grasp.api import warm_model_grasps
 
-    warm_model_grasps(_dataset(str(cfg.root), cfg.dataset_name, model_cache_dir(cfg)).models.get(obj_id))
+    warm_model_grasps(_dataset(str(cfg.root), cfg.dataset_name).models.get(obj_id), _grasp_cache(model_cache_dir(cfg)))
     return obj_id
 
 
@@ -115,7 +122,7 @@ def parallel_jobs(cfg: GenerateConfig, units: list[Unit], shown: dict[Unit, list
     """The jobs of a parallel run, in the order to hand them out: the models whose grasp candidates the units
     need (once for the whole dataset, in the order the units first need them), then the units, most object
     instances first so that the last to finish are small and the workers end together. A unit needing a
-    model a worker is still computing waits for it (`_model_cached`); the output does not depend on order.
+    model a worker is still computing waits for it (`GraspCache.model_arrays`); the output does not depend on order.
     shown: what each unit shows (`load_meshes`)."""
     units = sorted(units, key=lambda u: -len(shown[u]))
     warm = {o: None for u in units for o in shown[u]} if {"grasp", "rearrangement"} & set(cfg.types) else {}
@@ -140,14 +147,14 @@ def unit_job(cfg: GenerateConfig, unit: Unit) -> dict:
     each type's records in (image, k) order."""
     from bopask.world.resolve import LayoutResolver
 
-    ds = _dataset(str(cfg.root), cfg.dataset_name, model_cache_dir(cfg))
+    ds = _dataset(str(cfg.root), cfg.dataset_name)
     errs: list[FrameSkipped] = []
     layouts = LayoutResolver(ds, cfg.layout_config()).group_layouts(cfg.split, unit.scene_id, list(unit.frames),
                                                                     unit.sensor, errs)
     name = dataset_name(ds, cfg)
     recs, notes, images, lays, convert = [], [], {}, [], set()
     for lay in layouts:
-        recs += layout_records(ds, lay, cfg, notes)
+        recs += layout_records(ds, lay, cfg, notes, _grasp_cache(model_cache_dir(cfg)))
         for v in lay.views:
             if v.frame is not None:
                 rel = image_relpath(v, name, v.frame.split, v.frame.scene_id)
@@ -358,7 +365,8 @@ def generate(cfg: GenerateConfig) -> dict:
     if Path(cfg.out).exists() and not Path(cfg.out).is_dir():
         raise InputError("output exists and is not a folder", cfg.out)
     _dataset.cache_clear()  # read the tree as it is now; forked workers inherit what this run parses
-    ds = _dataset(str(cfg.root), cfg.dataset_name, model_cache_dir(cfg))
+    _grasp_cache.cache_clear()
+    ds = _dataset(str(cfg.root), cfg.dataset_name)
     if not ds.has_models:
         raise InputError("no models/models_info.json: generate needs the object models", ds.root / "models")
     _ = ds.models  # a malformed models_info.json is bad input for the whole dataset

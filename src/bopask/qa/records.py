@@ -14,6 +14,7 @@ import re
 import numpy as np
 
 from bopask.answers.formats import QA_TYPES, format_answer
+from bopask.grasp.cache import GraspCache
 from bopask.io.bop import BopDataset, with_sensor
 from bopask.qa.builders import BUILDERS, Item
 from bopask.qa.cache import LayoutCache
@@ -67,8 +68,9 @@ def image_relpath(view: View, dataset: str, split: str, scene_id: int) -> str:
 def _where(layout: Layout, view: View, ds: BopDataset | None, cfg: GenerateConfig) -> tuple[str, str, int]:
     if view.frame is not None:
         return dataset_name(ds, cfg), view.frame.split, view.frame.scene_id
-    split = re.sub(r"[^A-Za-z0-9_.-]+", "_", str(layout.meta.get("capture_name", "capture"))) or "capture"
-    return dataset_name(ds, cfg), split, int(layout.meta.get("scene_id", 0))
+    name = layout.capture.name if layout.capture is not None else "capture"
+    split = re.sub(r"[^A-Za-z0-9_.-]+", "_", name) or "capture"
+    return dataset_name(ds, cfg), split, 0  # a capture is one scene
 
 
 def _record(item: Item, k: int, f: ViewFacts, where: tuple[str, str, int], table: DescriptionTable,
@@ -93,15 +95,16 @@ def _record(item: Item, k: int, f: ViewFacts, where: tuple[str, str, int], table
 
 
 def layout_records(ds: BopDataset | None, layout: Layout, cfg: GenerateConfig,
-                   notes: list[dict] | None = None) -> list[dict]:
+                   notes: list[dict] | None = None, grasp_cache: GraspCache | None = None) -> list[dict]:
     """Records of every view of `layout`, in (im_id, type, k) order.
 
     ds: the BOP dataset (None for a capture layout). notes: if given, receives one
-    {"scene_id", "im_id", "type", "reason"} per question candidate that was dropped.
+    {"scene_id", "im_id", "type", "reason"} per question candidate that was dropped. grasp_cache: see
+    `LayoutCache`.
     """
     table = descriptions_for(ds, cfg)
     models = ds.models if ds is not None and ds.has_models else None
-    cache = LayoutCache(layout, cfg.seed, models)
+    cache = LayoutCache(layout, cfg.seed, models, grasp_cache)
     para = None
     if cfg.llm_url:
         para = LlmParaphraser(cfg.llm_url, cfg.llm_model, cfg.llm_cache or (cfg.out / "llm_cache"))

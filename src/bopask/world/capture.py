@@ -5,7 +5,7 @@ without mask.png, from the table-top segmentation (`world.unmasked`): their obse
 facing the camera: of a mask.png, `robust_object_cloud` (mask border and flying pixels dropped, the support
 plane removed, the mask core's 3D patch, outliers, 6 mm voxels); of a segmented mask, cut from the depth
 itself, `object_cloud` (flying pixels, voxels, outliers). An object whose mask interior mostly
-lacks depth (transparent, black or shiny surfaces) is kept, flagged in meta["unreliable_depth"] (instance
+lacks depth (transparent, black or shiny surfaces) is kept, flagged in the layout's capture.unreliable_depth (instance
 id → reason): its cloud is not the object's, so it gets no grasps.
 """
 
@@ -26,7 +26,7 @@ from bopask.perception.cloud import (
     voxel_down,
 )
 from bopask.perception.masks import instance_masks
-from bopask.scene import Layout, SceneObject, View
+from bopask.scene import CaptureInputs, Layout, SceneObject, View
 from bopask.world.plane import PlaneConfig, WorldEstimate, world_from_depth
 from bopask.world.unmasked import with_instances
 
@@ -78,7 +78,8 @@ def _describe_unlabelled(capture: Capture, objects: list[SceneObject]) -> None:
 
 def capture_layout(capture: Capture, seed: int = 0, cfg: PlaneConfig | None = None) -> Layout:
     """One-view Layout of a capture; without a mask.png its objects are segmented (none found: no objects,
-    but a world frame all the same). meta["instance_mask"] holds the mask used, meta["mask_source"] whence.
+    but a world frame all the same). Its `capture` (CaptureInputs) holds the mask used and whence, and
+    what each object's depth was like.
 
     Raises InputError when no support plane is found, or when mask.png is given but none of its
     instances has MIN_OBJECT_POINTS valid depth points.
@@ -115,9 +116,7 @@ def capture_layout(capture: Capture, seed: int = 0, cfg: PlaneConfig | None = No
         raise InputError(what, capture.path / "mask.png")
     scene_cam = voxel_down(depth_to_cloud(capture.depth_m, capture.K)[0], VOXEL_M)
     view = View(0, capture.K, capture.width, capture.height, T_wc, gt_idx_of, None)
-    meta = {"world": est.to_json(), "residual_m": est.residual_m, "inliers": est.inliers,
-            "camera_height_m": est.camera_height_m, "objects_without_depth": skipped,
-            "depth_path": capture.depth_path, "mask_source": capture.mask_source,
-            "instance_mask": capture.instance_mask, "object_depth": depth_info, "unreliable_depth": unreliable}
+    inputs = CaptureInputs(capture.path.resolve().name, capture.depth_path, capture.mask_source,
+                           capture.instance_mask, skipped, depth_info, unreliable)
     return Layout(f"capture/{capture.path.name}", objects, [view], transform_points(T_wc, scene_cam),
-                  est.source, meta)
+                  est.source, world_fit=est, capture=inputs)

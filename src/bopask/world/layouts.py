@@ -227,12 +227,12 @@ def _spread(items: list, k: int) -> list:
 
 
 def _world_of_group(g: _Group, models: ModelSet, cfg: LayoutConfig
-                    ) -> tuple[np.ndarray, WorldEstimate | None, np.ndarray | None, list[int], dict]:
-    """T_world_from_ref, the estimate (None when given), the fused cloud in the reference frame, depth im_ids."""
+                    ) -> tuple[np.ndarray, WorldEstimate | None, np.ndarray | None, list[int], str | None]:
+    """T_world_from_ref, the estimate (None when given), the fused cloud in the reference frame, depth im_ids,
+    and why the depth fit failed (None: it did not, or was not tried)."""
     ref = g.members[0][0]
-    meta: dict = {}
     if cfg.use_given_world and ref.camera.T_cam_from_world is not None:
-        return T_world_from_cam(ref.camera), None, None, [], meta
+        return T_world_from_cam(ref.camera), None, None, [], None
     depth_members = _spread([m for m in g.members if m[0].has_depth], cfg.max_depth_frames)
     pts_all, uv_all, ids_all = [], [], []
     for v, (fr, T_rc, match) in enumerate(depth_members):
@@ -248,15 +248,16 @@ def _world_of_group(g: _Group, models: ModelSet, cfg: LayoutConfig
         uv_all.append(uv + np.array([v * (fr.camera.width + 4096), 0]))
     cloud = np.concatenate(pts_all) if pts_all else None
     depth_ids = [m[0].im_id for m in depth_members]
+    failed = None
     if cloud is not None:
         try:
             block = max(16, max(ref.camera.width, ref.camera.height) // 24)
             est = world_from_cloud(cloud, np.concatenate(uv_all), np.concatenate(ids_all), cfg.seed, cfg.plane, block)
-            return est.T_world_from_cam, est, cloud, depth_ids, meta
+            return est.T_world_from_cam, est, cloud, depth_ids, None
         except FrameSkipped as e:
-            meta["depth_failed"] = e.message
+            failed = e.message
     est = world_from_models([o[2] for o in g.objects], [models.get(o[0]) for o in g.objects], cfg.seed)
-    return est.T_world_from_cam, est, cloud, depth_ids, meta
+    return est.T_world_from_cam, est, cloud, depth_ids, failed
 
 
 def _usable_frames(ds: BopDataset, split: str, scene_id: int, frames: list[int] | None,
@@ -324,7 +325,7 @@ def scene_layouts(ds: BopDataset, split: str, scene_id: int, cfg: LayoutConfig |
     out = []
     for g in _group_frames(usable, models, cfg):
         try:
-            T_wr, est, cloud, depth_ids, meta = _world_of_group(g, models, cfg)
+            T_wr, est, cloud, depth_ids, depth_failed = _world_of_group(g, models, cfg)
         except FrameSkipped as e:
             if skipped is not None:
                 skipped.extend(FrameSkipped(e.message, fr.key) for fr, _, _ in g.members)
@@ -335,13 +336,9 @@ def scene_layouts(ds: BopDataset, split: str, scene_id: int, cfg: LayoutConfig |
             T_wc = T_world_from_cam(fr.camera) if est is None else T_wr @ T_rc
             views.append(View(fr.im_id, fr.camera.K, fr.camera.width, fr.camera.height, T_wc, dict(match), fr))
         pts_w = None if cloud is None else fuse_views([(cloud, T_wr)], cfg.voxel_m)
-        meta |= {"frames": [v.im_id for v in views], "depth_frames": depth_ids,
-                 "max_registration_dev_m": g.max_dev_m,
-                 "missing_models": {v.im_id: missing[v.im_id] for v in views if v.im_id in missing}}
-        if est is not None:
-            meta |= {"residual_m": est.residual_m, "inliers": est.inliers, "camera_height_m": est.camera_height_m,
-                     "world": {k: v for k, v in est.to_json().items() if k != "T_world_from_cam"}}
         # Named by its first frame, so a layout computed alone (one work unit) has the same key.
         key = f"{ds.name}/{with_sensor(split, sc.sensor)}/{scene_id:06d}/layout_{views[0].im_id:06d}"
-        out.append(Layout(key, objects, views, pts_w, "given" if est is None else est.source, meta))
+        out.append(Layout(key, objects, views, pts_w, "given" if est is None else est.source, est, depth_ids,
+                          depth_failed, g.max_dev_m,
+                          {v.im_id: missing[v.im_id] for v in views if v.im_id in missing}))
     return out
