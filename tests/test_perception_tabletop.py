@@ -63,8 +63,6 @@ def test_segmentation_finds_the_single_objects(ious: dict[str, list[float]]) -> 
     assert np.mean(single >= 0.5) >= 0.9, ious
 
 
-@pytest.mark.xfail(strict=True, reason="17/21: in the GraspNet frame the banana, the block and the cup stand only "
-                   "1-2 cm above the fitted table, and the lying bottle drains into the drill: issue 14 open")
 def test_segmentation_finds_the_masked_objects(ious: dict[str, list[float]]) -> None:
     allv = np.concatenate([v for v in ious.values()])
     assert len(allv) == 21  # 6 + 6 single objects, 9 in the GraspNet frame

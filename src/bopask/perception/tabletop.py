@@ -4,7 +4,9 @@ Pipeline: the support plane (the world frame, z up, z = 0 the table) → the tab
 against range → pixels standing above the table by more than that noise, over the table's footprint →
 Euclidean clustering on the organised cloud (neighbouring pixels join when their 3-D gap is that of one
 continuous surface) → each cluster split where a colour edge and a surface crease meet (touching objects)
-→ parts that are mostly enclosed by one other part (a label, a print) merged back into it → clusters too
+→ parts that are mostly enclosed by one other part (a label, a print) merged back into it → each part grown
+over the pixels it touches that lie within the table's noise but not in the table's colour (an object whose
+depth the sensor flattened into the table, a cup's inside) → clusters too
 small, too flat or too large to be an object dropped → ids 1..N left to right in the image.
 
 Every threshold follows from the sensor's measured noise, the camera's pixel footprint at that range or
@@ -39,11 +41,14 @@ class TabletopConfig:
     jump_sigmas: float = 3.0  # ... plus this many σ of the depth noise at that range (also added to the above)
     colour_edge: float = 3.0  # a colour edge: ΔE (CIELAB) this many times the image's median neighbour ΔE ...
     min_colour_edge: float = 8.0  # ... and at least this (a clearly visible difference, not sensor noise)
+    colour_baseline_px: int = 1  # colours compared this many pixels beyond each side of a pixel pair (blurred edges)
     lightness_weight: float = 0.3  # of CIELAB's L in that ΔE: shading changes lightness, not hue
     crease_deg: float = 20.0  # a colour edge splits only at a depth step or where the surface bends this much
     split_prominence_m: float = 0.02  # a touching object's top stands this far above the saddle joining it
     split_step_m: float = 0.005  # height levels of that search (finer than the prominence)
     enclosed_fraction: float = 0.3  # a part with less of its border on the background is a detail of its neighbour
+    table_colour_pct: float = 90.0  # the table's colour spread: this percentile of its pixels' ΔE to its median ...
+    table_colour_factor: float = 1.5  # ... times this: a pixel farther from the table's colour is an object's
     min_area_m2: float = 6e-4  # an object covers at least this much (2.5 × 2.5 cm) as seen from the camera
     min_object_height_m: float = 0.01  # a cluster lower than this is a stain or a sheet on the table, not an object
     max_extent_m: float = 0.6  # a cluster wider than this (its diagonal) is furniture, not an object
@@ -104,6 +109,18 @@ def _edges(shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
     idx = np.arange(shape[0] * shape[1]).reshape(shape)
     a = np.concatenate([idx[:, :-1].ravel(), idx[:-1, :].ravel()])
     b = np.concatenate([idx[:, 1:].ravel(), idx[1:, :].ravel()])
+    return a, b
+
+
+def _edges_across(shape: tuple[int, int], d: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flat pixel indices (E,), (E,) d pixels before and after each pair of `_edges` (same order) along its
+    direction, clamped to the image: the two sides of a blurred edge that the pair straddles."""
+    H, W = shape
+    vv, uu = np.indices(shape)
+    lo_u, hi_u = np.maximum(uu[:, :-1] - d, 0), np.minimum(uu[:, 1:] + d, W - 1)
+    lo_v, hi_v = np.maximum(vv[:-1, :] - d, 0), np.minimum(vv[1:, :] + d, H - 1)
+    a = np.concatenate([(vv[:, :-1] * W + lo_u).ravel(), (lo_v * W + uu[:-1, :]).ravel()])
+    b = np.concatenate([(vv[:, 1:] * W + hi_u).ravel(), (hi_v * W + uu[1:, :]).ravel()])
     return a, b
 
 
@@ -206,7 +223,8 @@ def segment_tabletop(rgb: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_worl
     step = gap > cfg.jump_footprints * zab / f + noise
     lab = ndimage.uniform_filter(_lab(rgb), size=(3, 3, 1)).reshape(-1, 3)
     # Shading changes lightness across one surface (a bowl's lit inside, its shaded outside), hue much less.
-    dE = np.linalg.norm((lab[a] - lab[b]) * np.array([cfg.lightness_weight, 1.0, 1.0], np.float32), axis=1)
+    wa, wb = _edges_across((H, W), cfg.colour_baseline_px)
+    dE = np.linalg.norm((lab[wa] - lab[wb]) * np.array([cfg.lightness_weight, 1.0, 1.0], np.float32), axis=1)
     smooth = near & ~step
     cthr = max(cfg.min_colour_edge, cfg.colour_edge * float(np.median(dE[smooth])) if smooth.any() else 0.0)
     nrm = _normals_image(P).reshape(-1, 3)
@@ -221,7 +239,40 @@ def segment_tabletop(rgb: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_worl
     small_px[cl_ids] = cfg.min_area_m2 / (np.asarray(cl_z) / f) ** 2
     part = _merge_details(part, cluster, a, b, fgf, small_px[cluster], cfg.enclosed_fraction)
     part = _split_peaks(part.reshape(H, W), np.nan_to_num(h), small_px[cluster].reshape(H, W), cfg)
+    # Low or flat parts of an object (a banana's flank, a cup's inside) lie within the table's noise band but
+    # not in its colour: they join the part they touch without a colour edge.
+    if table.any():
+        wlab = lab * np.array([cfg.lightness_weight, 1.0, 1.0], np.float32)
+        dist = np.linalg.norm(wlab - np.median(wlab[table.ravel()], axis=0), axis=1)
+        tspread = float(np.percentile(dist[table.ravel()], cfg.table_colour_pct))
+        cand = ok.ravel() & over.ravel() & ~fgf & (np.nan_to_num(h, nan=-1.0).ravel() > -cfg.band_m) \
+            & (dist > max(cfg.table_colour_factor * tspread, cfg.min_colour_edge))
+        part = _grow_by_colour(part.ravel(), cand, a, b, dE <= cthr).reshape(H, W)
     return _finish(part, world, z, over, f, cfg, s)
+
+
+def _grow_by_colour(part: np.ndarray, cand: np.ndarray, a: np.ndarray, b: np.ndarray, same: np.ndarray) -> np.ndarray:
+    """Parts (n,) int (-1 background) grown over candidate pixels cand (n,) bool: each 4-connected piece of
+    candidates, linked where `same` (E,) (no colour edge between the pair a–b), joins the part it borders by
+    the most such links; pieces bordering no part stay background."""
+    n = len(part)
+    piece = _components(n, a, b, same & cand[a] & cand[b], cand)
+    ab = same & ((cand[a] & (part[b] >= 0)) | (cand[b] & (part[a] >= 0)))
+    pc = np.where(cand[a[ab]], piece[a[ab]], piece[b[ab]])
+    pp = np.where(cand[a[ab]], part[b[ab]], part[a[ab]])
+    if len(pc) == 0:
+        return part
+    key, cnt = np.unique(np.stack([pc, pp], 1), axis=0, return_counts=True)
+    # Per piece, the part with the most links (ties: the lower id).
+    order = np.lexsort((key[:, 1], -cnt, key[:, 0]))
+    key = key[order]
+    first = np.r_[True, key[1:, 0] != key[:-1, 0]]
+    lut = np.full(n, -1)
+    lut[key[first, 0]] = key[first, 1]
+    out = part.copy()
+    grow = cand & (lut[np.maximum(piece, 0)] >= 0)
+    out[grow] = lut[piece[grow]]
+    return out
 
 
 def _split_peaks(part: np.ndarray, h: np.ndarray, min_px: np.ndarray, cfg: TabletopConfig) -> np.ndarray:
