@@ -92,8 +92,9 @@ def main() -> None:
               f"{statistics.median(ts):.2f} s, max {max(ts):.2f} s")
         # What `generate` pays per object once the model's grasps are cached: transform, table, scores,
         # exact mesh collisions with the neighbours, NMS (LM-O frame 3, a fresh layout each time).
+        from tests.helpers_layout import layout_from_frame
+
         from bopask.grasp.api import object_grasps
-        from bopask.scene import layout_from_frame
         from bopask.world.plane import world_from_depth
 
         fr = ds.scene("test", 2).frame(3)

@@ -18,8 +18,8 @@ from bopask.grasp.api import (
 )
 from bopask.grasp.nms import suppressed
 from bopask.io.bop import BopDataset
-from bopask.scene import layout_from_frame
 from helpers_grasp import Truth, assert_rates, gripper_lattice, summarise
+from helpers_layout import layout_from_frame
 
 
 @pytest.fixture(scope="module")

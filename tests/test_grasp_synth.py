@@ -17,8 +17,8 @@ from bopask.geometry import invert_T, transform_points
 from bopask.grasp.api import GraspConfig, object_grasps
 from bopask.grasp.gripper import keypoints_2d
 from bopask.io.bop import BopDataset
-from bopask.scene import layout_from_frame
 from helpers_grasp import GRIPPER, Truth, assert_rates, check, summarise
+from helpers_layout import layout_from_frame
 
 pytestmark = pytest.mark.slow
 

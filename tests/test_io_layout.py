@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from bopask.io.bop import BopDataset
+from bopask.io.bop import BopDataset, FrameMiss, FrameSelection
 from bopask.synth import SynthConfig, synth
 from helpers_cli import BOPASK
 
@@ -74,6 +74,17 @@ def test_multi_sensor_scene_reads_per_sensor(classic: Path, multi: Path) -> None
             else:
                 gray = np.asarray(Image.open(fr_ref.rgb_path).convert("L"))
                 assert np.array_equal(fr.rgb(), np.repeat(gray[..., None], 3, axis=2))
+
+
+def test_select_gives_the_frames_and_typed_misses(classic: Path, multi: Path) -> None:
+    """A run's frames per scene and sensor: those asked for that the scene has, in scene order, and a miss
+    per one it lacks; the sensors are those whose camera file the scene holds."""
+    ds = BopDataset(multi)
+    assert ds.scene_sensors("test", 0, ["cam2", "cam9"]) == ["cam2"]
+    assert BopDataset(classic).scene_sensors("test", 0, [None]) == [None]
+    sel = ds.select("test", 0, "cam2", [7, 1, 0])
+    assert sel == FrameSelection(0, "cam2", [0, 1], [FrameMiss(0, "cam2", 7, "not in the scene")])
+    assert ds.select("test", 0, "cam1").im_ids == [0, 1] and not ds.select("test", 0, "cam1").misses
 
 
 def test_info_lists_each_sensor(multi: Path) -> None:

@@ -154,7 +154,7 @@ def test_target_in_a_well_gives_none_under_a_low_ceiling():
 
 def test_synth_frames_all_pairs(synth_root):
     from bopask.io.bop import BopDataset
-    from bopask.scene import layout_from_frame
+    from helpers_layout import layout_from_frame
 
     ds = BopDataset(synth_root)
     split = ds.splits()[0]

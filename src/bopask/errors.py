@@ -23,7 +23,13 @@ class InputError(BopaskError):
 
 
 class FrameSkipped(BopaskError):
-    """A frame cannot be used (no depth, no visible object, ...); generation counts it and goes on."""
+    """A frame cannot be used (no depth, no visible object, ...); generation counts it and goes on.
+    `scene_id`, `im_id`: the frame, when the raiser knows it (the path is for people to read)."""
+
+    def __init__(self, message: str, path: str | Path | None = None, scene_id: int | None = None,
+                 im_id: int | None = None) -> None:
+        super().__init__(message, path)
+        self.scene_id, self.im_id = scene_id, im_id
 
 
 class WorkerDied(Exception):

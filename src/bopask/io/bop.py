@@ -377,6 +377,26 @@ class Scene:
         return [self.frame(i) for i in self.im_ids]
 
 
+@dataclass(frozen=True)
+class FrameMiss:
+    """A requested frame that yields nothing, and why."""
+
+    scene_id: int
+    sensor: str | None
+    im_id: int
+    reason: str
+
+
+@dataclass(frozen=True)
+class FrameSelection:
+    """The frames of one scene (and sensor) that a run covers, and the requested ones it lacks."""
+
+    scene_id: int
+    sensor: str | None
+    im_ids: list[int]
+    misses: list[FrameMiss]
+
+
 class BopDataset:
     """A BOP dataset root: `models/` (or `models_eval/`) and split folders of scene folders."""
 
@@ -408,6 +428,27 @@ class BopDataset:
             if any(s.is_dir() and _SCENE_RE.match(s.name) for s in d.iterdir()):
                 out.append(d.name)
         return out
+
+    def scene_sensors(self, split: str, scene_id: int, sensors: list[str | None]) -> list[str | None]:
+        """Those of `sensors` whose camera file scene `scene_id` holds; [None] when it holds none of any sensor
+        (so reading it names the missing scene_camera.json) and no other sensor's either."""
+        d = self.root / split / f"{scene_id:06d}"
+        # present(), not is_file(): a camera "file" that is a folder must be read (and reported), not passed over.
+        found = [s for s in sensors if present(d / f"{with_sensor('scene_camera', s)}.json")]
+        if found or any(d.glob("scene_camera*.json")):
+            return found
+        return [None]
+
+    def select(self, split: str, scene_id: int, sensor: str | None = None, frames: list[int] | None = None
+               ) -> FrameSelection:
+        """The image ids of scene `scene_id` (as `sensor` saw it) among `frames` (None: all), in scene order,
+        and the requested ones it does not have. InputError when the scene cannot be read."""
+        ids = self.scene(split, scene_id, sensor).im_ids
+        if frames is None:
+            return FrameSelection(scene_id, sensor, ids, [])
+        have, wanted = set(ids), set(frames)
+        return FrameSelection(scene_id, sensor, [i for i in ids if i in wanted],
+                              [FrameMiss(scene_id, sensor, int(i), "not in the scene") for i in frames if i not in have])
 
     def sensors(self, split: str) -> list[str | None]:
         """Sensors of a split: [None] for the classic layout, else the `{sensor}` suffixes."""

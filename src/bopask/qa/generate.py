@@ -29,7 +29,7 @@ from bopask.answers.formats import QA_TYPES
 from bopask.errors import FrameSkipped, InputError
 from bopask.grasp.cache import GraspCache
 from bopask.io.atomic import atomic_copy, atomic_write_bytes, atomic_write_text
-from bopask.io.bop import BopDataset, present, with_sensor
+from bopask.io.bop import BopDataset, FrameMiss
 from bopask.io.images import png_bytes, read_rgb
 from bopask.progress import Progress
 from bopask.qa.config import GenerateConfig
@@ -135,11 +135,13 @@ def _at(sensor: str | None) -> dict:
 
 
 def _skip_row(e: FrameSkipped, sensor: str | None = None) -> dict:
-    parts = (e.path or "").split("/")
-    try:
-        return {"scene_id": int(parts[-2]), **_at(sensor), "im_id": int(parts[-1]), "reason": e.message}
-    except (IndexError, ValueError):
+    if e.scene_id is None or e.im_id is None:
         return {"frame": e.path, "reason": e.message}
+    return {"scene_id": e.scene_id, **_at(sensor), "im_id": e.im_id, "reason": e.message}
+
+
+def _miss_row(m: FrameMiss) -> dict:
+    return {"scene_id": m.scene_id, **_at(m.sensor), "im_id": m.im_id, "reason": m.reason}
 
 
 def unit_job(cfg: GenerateConfig, unit: Unit) -> dict:
@@ -195,15 +197,9 @@ def stored_unit_job(cfg: GenerateConfig, unit: Unit) -> dict:
     return side
 
 
-def _frames_of(ds: BopDataset, cfg: GenerateConfig, scene_id: int, sensor: str | None
-               ) -> tuple[list[int], list[dict]]:
-    ids = ds.scene(cfg.split, scene_id, sensor).im_ids
-    if cfg.frames is None:
-        return ids, []
-    have = set(ids)
-    return ([i for i in ids if i in set(cfg.frames)],
-            [{"scene_id": scene_id, **_at(sensor), "im_id": int(i), "reason": "not in the scene"}
-             for i in cfg.frames if i not in have])
+def _frames(cfg: GenerateConfig) -> list[int] | None:
+    """The requested image ids (None: every frame)."""
+    return None if cfg.frames is None else list(cfg.frames)
 
 
 def split_sensors(ds: BopDataset, cfg: GenerateConfig) -> list[str | None]:
@@ -220,17 +216,6 @@ def split_sensors(ds: BopDataset, cfg: GenerateConfig) -> list[str | None]:
     return [s for s in have if s in cfg.sensors]
 
 
-def scene_sensors(ds: BopDataset, split: str, scene_id: int, sensors: list[str | None]) -> list[str | None]:
-    """Those of `sensors` whose camera file the scene holds; [None] when it holds none of any sensor (so
-    reading it names the missing scene_camera.json) and no other sensor's either."""
-    d = ds.root / split / f"{scene_id:06d}"
-    # present(), not is_file(): a camera "file" that is a folder must be read (and reported), not passed over.
-    found = [s for s in sensors if present(d / f"{with_sensor('scene_camera', s)}.json")]
-    if found or any(d.glob("scene_camera*.json")):
-        return found
-    return [None]
-
-
 def plan_units(ds: BopDataset, cfg: GenerateConfig, scene_ids: list[int]) -> tuple[list[Unit], list[dict], int]:
     """The work units of the run (per scene, per sensor), the frames skipped before any unit runs, and the
     frames requested."""
@@ -241,11 +226,12 @@ def plan_units(ds: BopDataset, cfg: GenerateConfig, scene_ids: list[int]) -> tup
     n_tried = 0
     sensors = split_sensors(ds, cfg)
     for s in scene_ids:
-        for sensor in scene_sensors(ds, cfg.split, s, sensors):
+        for sensor in ds.scene_sensors(cfg.split, s, sensors):
             n_tried += 1
             errs: list[FrameSkipped] = []
             try:
-                ids, bad = _frames_of(ds, cfg, s, sensor)
+                sel = ds.select(cfg.split, s, sensor, _frames(cfg))
+                ids, bad = sel.im_ids, [_miss_row(m) for m in sel.misses]
                 groups = scene_frame_groups(ds, cfg.split, s, cfg.layout_config(), frames=ids, skipped=errs,
                                             sensor=sensor)
             except InputError as e:
@@ -274,9 +260,9 @@ def objects_without_model(ds: BopDataset, cfg: GenerateConfig, scene_ids: list[i
 
     frames_of: dict[int, int] = {}
     for s in scene_ids:
-        for sensor in scene_sensors(ds, cfg.split, s, split_sensors(ds, cfg)):
+        for sensor in ds.scene_sensors(cfg.split, s, split_sensors(ds, cfg)):
             try:
-                ids, _ = _frames_of(ds, cfg, s, sensor)
+                ids = ds.select(cfg.split, s, sensor, _frames(cfg)).im_ids
                 sc = ds.scene(cfg.split, s, sensor)
                 sc.load()
             except InputError:

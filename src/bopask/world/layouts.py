@@ -281,14 +281,14 @@ def _usable_frames(ds: BopDataset, split: str, scene_id: int, frames: list[int] 
         except InputError as e:
             if skipped is None:
                 raise
-            skipped.append(FrameSkipped(e.line(), frame_key(ds.name, split, sc.sensor, scene_id, im)))
+            skipped.append(FrameSkipped(e.line(), frame_key(ds.name, split, sc.sensor, scene_id, im), scene_id, im))
             continue
         lost = sorted({i.obj_id for i in fr.instances if not has_model(models, i.obj_id)})
         if lost:
             missing[im] = lost
         if not any(has_model(models, i.obj_id) for i in fr.instances):
             if skipped is not None:
-                skipped.append(FrameSkipped("no GT instance with an object model", fr.key))
+                skipped.append(FrameSkipped("no GT instance with an object model", fr.key, fr.scene_id, fr.im_id))
             continue
         usable.append(fr)
     return usable, missing
@@ -328,7 +328,7 @@ def scene_layouts(ds: BopDataset, split: str, scene_id: int, cfg: LayoutConfig |
             T_wr, est, cloud, depth_ids, depth_failed = _world_of_group(g, models, cfg)
         except FrameSkipped as e:
             if skipped is not None:
-                skipped.extend(FrameSkipped(e.message, fr.key) for fr, _, _ in g.members)
+                skipped.extend(FrameSkipped(e.message, fr.key, fr.scene_id, fr.im_id) for fr, _, _ in g.members)
             continue
         objects = [SceneObject(oid, gi, T_wr @ T, models.get(oid)) for oid, gi, T in g.objects]
         views = []
