@@ -25,7 +25,7 @@ MISSING = {"sixdof_graspnet_demo": "mustard: side view, its front face fits a ci
            "gqcnn_primesense": "single_object_1: no antipodal pair on its completed cloud",
            "graspnet1b_kinect": "5 of 8 without a grasp: banana and lying bottle (every candidate meets the table), "
                                 "cup and block (no antipodal pair on the revolution), bottle 39 (all collide)"}
-FAILING_TOP5 = {"graspnet1b_kinect": "7 of 8 pass: the toy elephant's best grasp has a contact off its surface"}
+FAILING_TOP5 = {"graspnet1b_kinect": "8 of 9 pass (89%): the toy elephant's best grasp has a contact off its surface"}
 
 
 def _records(real_root, folder):
