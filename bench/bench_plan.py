@@ -108,10 +108,11 @@ def main() -> None:
         lay = as_capture(lay, li) if kind == "capture" else lay
         t0 = time.perf_counter()
         lp = LayoutPlanner(lay, cfg)
+        lp.world(0)  # the collision world of one moved object (each moved object has its own)
         build.append(time.perf_counter() - t0)
         ws = lp.ws
-        # Each planner gets its own world: the occupancy grid caches the voxels a planner has touched.
-        worlds = {name: LayoutPlanner(lay, cfg).world for name in planners}
+        # Each planner gets its own worlds: the occupancy grid caches the voxels a planner has touched.
+        own = {name: LayoutPlanner(lay, cfg) for name in planners}
         rng = np.random.default_rng(100 + li)
         n = len(lay.objects)
         pairs = [] if kind == "tabletop" else [(0, 1), (1, 0)]
@@ -119,13 +120,13 @@ def main() -> None:
             i, j = (int(x) for x in rng.choice(n if kind == "tabletop" else 2, 2, replace=False))
             pairs.append((i, j))
         for i, j in pairs:
-            s, g = lp.end_point(i), lp.end_point(j)
+            s, g = lp.end_point(i, i), lp.end_point(j, i)
             for name, fn in planners.items():
                 r = res[name]
                 t0 = time.perf_counter()
-                raw = fn(worlds[name], ws, s, g, q) if s is not None and g is not None else None
+                raw = fn(own[name].world(i), ws, s, g, q) if s is not None and g is not None else None
                 t1 = time.perf_counter()
-                path = simplify_path(raw, worlds[name], cfg.rdp_tol_m) if raw is not None else None
+                path = simplify_path(raw, own[name].world(i), cfg.rdp_tol_m) if raw is not None else None
                 t2 = time.perf_counter()
                 r["ok"].append(path is not None)
                 r["t"].append(t1 - t0)

@@ -189,3 +189,27 @@ def test_real_lmo_depth_frame_keeps_clear_of_cloud_and_meshes(lmo_root):
         assert len(p) <= 20 and pts[:, 2].min() > 0
         for k, end in ((i, p[0]), (j, p[-1])):
             assert np.linalg.norm(end[:2] - lay.objects[k].center_world()[:2]) <= 0.03
+
+
+def box_distance(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Distance (B, P) [m] of points (P, 3) to each axis-aligned box [lo, hi] (B, 3) (0 inside)."""
+    out = np.maximum(np.maximum(lo[:, None] - points[None], points[None] - hi[:, None]), 0.0)
+    return np.linalg.norm(out, axis=-1)
+
+
+def test_the_carried_object_keeps_clearance_not_just_its_bottom_centre():
+    """The path carries the moved object's bottom centre; its whole box, moved along the path, keeps the
+    clearance from the surface of every other object (2000 samples of each mesh, and its vertices)."""
+    for seed in (0, 1):
+        lay = clutter_layout(seed)
+        surfaces = [np.concatenate([trimesh.Trimesh(o.vertices_world(), o.model.faces).sample(2000, seed=1),
+                                    o.vertices_world()]) for o in lay.objects]
+        paths = plan_all_pairs(lay, seed=seed)
+        for (i, j), p in paths.items():
+            lo, hi = lay.objects[i].aabb_world()
+            half = np.array([*(hi[:2] - lo[:2]) / 2, 0.0])
+            pts = sample_segments(p[:-1], p[1:], 0.005)[0]  # bottom centres
+            box_lo, box_hi = pts - half, pts + half + [0.0, 0.0, hi[2] - lo[2]]
+            for k, surf in enumerate(surfaces):
+                if k != i:
+                    assert box_distance(surf, box_lo, box_hi).min() >= 0.02 - 1e-6, (seed, i, j, k)

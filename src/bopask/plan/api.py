@@ -1,8 +1,11 @@
 """Plan a collision-free pick-and-place path between two objects of a layout.
 
-World frame z-up, table at z = 0, metres. The path starts `lift_m` above the top of the object to move,
-over the centre of its box, and ends `lift_m` above the top of the target object, over its centre (raised
-further when that point is not free). Every object, the named two included, is an obstacle grown by the clearance.
+World frame z-up, table at z = 0, metres. The path is that of the moved object's bottom centre: it starts
+`lift_m` above the top of the object to move, over the centre of its box, and ends `lift_m` above the top
+of the target object, over its centre (raised further when that point is not free). Every object, the named
+two included, is an obstacle grown by the clearance and by the moved object's own box (its xy half-extents
+and its height, see `bopask.plan.collision`), so that the whole carried object, not just its bottom centre,
+keeps the clearance from the others.
 """
 
 from __future__ import annotations
@@ -44,26 +47,37 @@ class PlanConfig:
 
 
 class LayoutPlanner:
-    """Everything the pairs of one layout share: workspace, collision world, object boxes and clearance."""
+    """Everything the pairs of one layout share: workspace, object boxes and clearance, and one collision
+    world per moved object (its box grows the obstacles)."""
 
     def __init__(self, layout: Layout, cfg: PlanConfig) -> None:
         self.layout = layout
         self.cfg = cfg
         self.ws = Workspace.from_layout(layout, cfg.bounds_margin_m)
-        # Every object is an obstacle, the named two included, so one world serves every pair.
-        self.world = CollisionWorld.from_layout(layout, (), cfg.clearance_m, bounds=(self.ws.lo, self.ws.hi),
-                                                voxel_m=cfg.voxel_m, shadow_max_m=cfg.shadow_max_m)
         self.clearance = ObjectClearance(layout)
+        self._worlds: dict[int, CollisionWorld] = {}
 
-    def end_point(self, index: int) -> np.ndarray | None:
-        """The free point (3,) [m] over object `index`'s box centre, lift_m above its top or the lowest free
-        height above that, up to the workspace ceiling; None when the whole column is blocked."""
+    def world(self, moved: int) -> CollisionWorld:
+        """The collision world of paths that carry object `moved` (built on first use). Every object is an
+        obstacle, the named two included, so one world serves every pair that moves it."""
+        if moved not in self._worlds:
+            lo, hi = self.clearance.lo[moved], self.clearance.hi[moved]
+            carried = np.array([*(hi[:2] - lo[:2]) / 2, hi[2] - lo[2]])
+            self._worlds[moved] = CollisionWorld.from_layout(
+                self.layout, (), self.cfg.clearance_m, bounds=(self.ws.lo, self.ws.hi), voxel_m=self.cfg.voxel_m,
+                shadow_max_m=self.cfg.shadow_max_m, carried_m=carried)
+        return self._worlds[moved]
+
+    def end_point(self, index: int, moved: int) -> np.ndarray | None:
+        """The free point (3,) [m] for object `moved`'s bottom centre over object `index`'s box centre,
+        lift_m above its top or the lowest free height above that, up to the workspace ceiling; None when
+        the whole column is blocked."""
         lo, hi = self.clearance.lo[index], self.clearance.hi[index]
         z0 = hi[2] + self.cfg.lift_m
         z = np.arange(z0, self.ws.hi[2] + 1e-9, self.cfg.voxel_m) if z0 <= self.ws.hi[2] else np.array([z0])
         c = (lo + hi) / 2
         col = np.column_stack([np.full_like(z, c[0]), np.full_like(z, c[1]), z])
-        free = np.flatnonzero(self.world.points_free(col))
+        free = np.flatnonzero(self.world(moved).points_free(col))
         return col[free[0]] if len(free) else None
 
     def plan(self, from_index: int, to_index: int, seed: int = 0) -> np.ndarray | None:
@@ -72,10 +86,10 @@ class LayoutPlanner:
             if not 0 <= i < len(self.layout.objects):
                 raise IndexError(f"object index {i} out of range: layout {self.layout.key} has "
                                  f"{len(self.layout.objects)} objects")
-        start, goal = self.end_point(from_index), self.end_point(to_index)
+        start, goal = self.end_point(from_index, from_index), self.end_point(to_index, from_index)
         if start is None or goal is None:
             return None
-        path = plan_in_world(self.world, self.ws, start, goal, self.cfg, seed)
+        path = plan_in_world(self.world(from_index), self.ws, start, goal, self.cfg, seed)
         if path is not None and self.cfg.verify_meshes and not self.clearance.path_clear(path, self.cfg.clearance_m):
             return None  # through a neighbouring mesh or cloud: dropped
         return path

@@ -1,7 +1,10 @@
 """The collision world of a layout: inflated object boxes, an occupancy grid of the measured cloud, the table.
 
-World frame z-up, table at z = 0, metres. A point is free when it lies outside every object's axis-aligned
-box grown by the clearance, above the table by the clearance (plus a band, see below), and farther than the
+World frame z-up, table at z = 0, metres. The path is that of a carried object's bottom centre: the object,
+an axis-aligned box of half-extents (hx, hy) and height h above that point (its orientation kept while
+carried), is kept clear of every other object's box by growing each box by the clearance and by the carried
+box (the Minkowski sum: (hx, hy) on each side, h downwards); a point object (no carried box) is the default.
+A point is free when it lies outside every object's axis-aligned box grown so, above the table by the clearance (plus a band, see below), and farther than the
 clearance from every cloud point (the scene cloud, the points of objects without a mesh, and the space
 those objects hide from the camera). Segments are tested exactly against the boxes (slab test) and by samples
 at most `step_m` apart against the grid, whose radius is grown by step_m / 2 so that every point of a free
@@ -49,7 +52,7 @@ def sample_segments(a: np.ndarray, b: np.ndarray, step_m: float) -> tuple[np.nda
 class CollisionWorld:
     """Obstacles of a layout in the world frame: grown object boxes, the table plane and the inflated cloud."""
 
-    boxes_lo: np.ndarray  # (B, 3) [m] object boxes grown by the clearance
+    boxes_lo: np.ndarray  # (B, 3) [m] object boxes grown by the clearance (and the carried box)
     boxes_hi: np.ndarray  # (B, 3) [m]
     box_owner: np.ndarray  # (B,) index of each box's object in layout.objects
     z_min_m: float  # [m] lowest free height
@@ -61,7 +64,7 @@ class CollisionWorld:
     def from_layout(layout: Layout, ignore: tuple[int, ...] = (), clearance_m: float = 0.02,
                     bounds: tuple[np.ndarray, np.ndarray] | None = None, voxel_m: float = 0.005,
                     table_band_m: float = 0.01, boxes_to_table: bool = True,
-                    shadow_max_m: float = 0.15) -> CollisionWorld:
+                    shadow_max_m: float = 0.15, carried_m: np.ndarray | None = None) -> CollisionWorld:
         """Obstacles of every object not in `ignore` (indices into layout.objects) and of the scene cloud.
 
         bounds: (lo, hi) (3,) [m] of the dense grid (default: the layout's sampling volume).
@@ -69,8 +72,14 @@ class CollisionWorld:
         replaced by the plane z = 0 (free space starts at clearance + band). boxes_to_table: boxes of
         objects without a mesh (depth clouds see only their front) reach down to the table. shadow_max_m: the
         space behind such an object as seen from the first view's camera, up to the object's horizontal
-        extent or shadow_max_m [m] (0: none), is an obstacle too (its unseen back is there).
+        extent or shadow_max_m [m] (0: none), is an obstacle too (its unseen back is there). carried_m:
+        (hx, hy, h) (3,) [m] of the carried object's box about the path point (see the module doc), or None.
         """
+        grow_lo = np.full(3, clearance_m)
+        grow_hi = np.full(3, clearance_m)
+        if carried_m is not None:
+            hx, hy, h = np.asarray(carried_m, float)
+            grow_lo, grow_hi = grow_lo + [hx, hy, h], grow_hi + [hx, hy, 0.0]
         keep = [i for i in range(len(layout.objects)) if i not in set(ignore)]
         lo, hi, clouds = [], [], []
         for i in keep:
@@ -84,8 +93,8 @@ class CollisionWorld:
                                                 voxel_m))
                 if boxes_to_table:
                     b_lo = np.array([b_lo[0], b_lo[1], min(b_lo[2], 0.0)])
-            lo.append(b_lo - clearance_m)
-            hi.append(b_hi + clearance_m)
+            lo.append(b_lo - grow_lo)
+            hi.append(b_hi + grow_hi)
         if layout.scene_points_world is not None and len(layout.scene_points_world):
             pts = np.asarray(layout.scene_points_world, float)
             for i in ignore:  # the cloud of an ignored object is whatever lies in its box

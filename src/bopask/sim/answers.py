@@ -226,10 +226,10 @@ def execute_answers(out: Path, answers: dict[str, str], bop_root: Path | None = 
 
 def carry(scene: SimScene, index: int, grasps: list[Grasp], path_world: np.ndarray, goal_index: int) -> PlaceTrial:
     """A pick-and-place of object `index` along path_world (N, 3) [m], set down at its end, to be beside
-    or on object `goal_index`, with the grasp and arm posture `bopask.sim.place.plan_carry` picks from
+    or on object `goal_index`, with the grasp, arm posture and set-down spot `bopask.sim.place.plan_carry` picks from
     `grasps` (non-empty)."""
-    g, posture = plan_carry(scene, index, grasps, path_world)
-    return pick_and_place(scene, index, g, path_world, posture=posture, goal_index=goal_index)
+    c = plan_carry(scene, index, grasps, path_world)
+    return pick_and_place(scene, index, c.grasp, path_world, posture=c.posture, goal_index=goal_index, spot=c.spot)
 
 
 def summarize_answers(outcomes: list[AnswerOutcome]) -> dict:

@@ -139,7 +139,7 @@ def layout_place_outcomes(layout: Layout, cfg: SimConfig, gripper: Gripper = FRA
         if path is None:
             out.append(PlaceOutcome(layout.key, i, j, False, False, None, ()))
             continue
-        g, posture = plan_carry(scene, i, grasps, path)
-        r = pick_and_place(scene, i, g, path, posture=posture, goal_index=j)
+        c = plan_carry(scene, i, grasps, path)
+        r = pick_and_place(scene, i, c.grasp, path, posture=c.posture, goal_index=j, spot=c.spot)
         out.append(PlaceOutcome(layout.key, i, j, True, r.success, r.error_m, r.knocked, r.reachable))
     return out

@@ -1,13 +1,17 @@
 """Pick and place: grasp an object, carry it along a planned 3D path, set it down at the goal.
 
-The path (bopask.plan) is a collision-free line for a point: the carried object's bottom centre
-follows it, so that the object hangs no lower than the planned height. At the path's end the object is
-set down where it will stand (`set_down_xy`): right there when what lies under it bears it stably (the
-table, a flat top, a bowl's floor), else on the nearest free spot of the support beside it.
+The path (bopask.plan) is the line the carried object's bottom centre follows, so that the object
+hangs no lower than the planned height. At the path's end the object is set down where it will stand
+(`set_down_xy`): right there when what lies under it bears it stably (the table, a flat top, a bowl's
+floor), else on the nearest free spot of the support beside it. The floating hand chooses its grasp and
+that spot so that its motion keeps clear of the other objects (`plan_carry`, dry runs by
+`bopask.sim.sweep.Sweep`): an approach that does not sweep the palm through a neighbour, and a descent,
+release and retreat at the spot that neither the hand nor the object touches anything on.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import mujoco
@@ -16,7 +20,9 @@ from scipy.spatial import ConvexHull, QhullError
 
 from bopask.grasp.types import Grasp
 from bopask.sim import hand
+from bopask.sim.floating import FloatingHand
 from bopask.sim.scene import SimScene, Unreachable, body_pose, posed_vertices
+from bopask.sim.sweep import Sweep
 from bopask.sim.trial import grasp_and_lift, held, settle
 
 GUARD_STEPS = 5  # physics steps between contact checks while setting an object down
@@ -28,6 +34,13 @@ SUPPORT_TILT_DEG = 8.0  # the object comes to bear on the support points it reac
 SPOT_STEP_M = 0.01  # radial step of the search for a free set-down spot
 SPOT_MAX_M = 0.25  # ... up to this far from the path's end
 SPOT_DIRECTIONS = 16
+PROBE_S = 0.6  # [s] a set-down spot is tried by letting the object settle there alone this long
+PROBE_DROP_M = 0.002  # ... from this high above the support
+PROBE_TILT_DEG = 10.0  # ... it stands there when it turns by at most this
+PROBE_SHIFT_M = 0.02  # ... and drifts by at most this in xy
+PROBE_OTHERS_TILT_DEG = 5.0  # ... and no other object turns by more than this
+PROBE_OTHERS_SHIFT_M = 0.01  # ... or moves by more than this
+SWEEP_MARGIN_M = 0.01  # the hand and the carried object keep this from other objects in the dry runs
 
 
 @dataclass(frozen=True)
@@ -122,25 +135,102 @@ def release_room_m(scene: SimScene) -> float:
     return scene.gripper.finger_thickness_m + scene.cfg.open_margin_m / 2
 
 
-def set_down_xy(scene: SimScene, index: int, path_world: np.ndarray) -> tuple[np.ndarray, float]:
-    """(xy (2,) [m], support top z [m]) where Layout.objects[index], carried to path_world[-1] (N, 3)
-    [m], is set down, from the settled scene: the path's end when what lies under the object's footprint
-    there bears it stably (`stable_support_m`), else the nearest free level spot around it (rings every
-    SPOT_STEP_M up to SPOT_MAX_M, SPOT_DIRECTIONS each, starting from the side the path arrives from);
-    the path's end over the highest surface found there when no spot qualifies."""
-    end = np.asarray(path_world, float)[-1, :2]
+def _object_under(scene: SimScene, index: int, xy: np.ndarray) -> int | None:
+    """Layout index of the tallest object other than `index` whose xy box (current pose) holds xy (2,) [m]."""
+    best, top = None, -np.inf
+    for k in range(len(scene.object_body_ids)):
+        v = posed_vertices(scene, k)
+        if k != index and np.all(xy >= v[:, :2].min(0)) and np.all(xy <= v[:, :2].max(0)) and v[:, 2].max() > top:
+            best, top = k, float(v[:, 2].max())
+    return best
+
+
+def spot_candidates(scene: SimScene, index: int, path_world: np.ndarray) -> Iterator[tuple[np.ndarray, float]]:
+    """Set-down spots (xy (2,) [m], support top z [m]) for Layout.objects[index] carried to path_world[-1]
+    (N, 3) [m], best first, from the settled scene: the path's end when what lies under the object's
+    footprint there bears it stably (`stable_support_m`); then the free level spots around it (rings every
+    SPOT_STEP_M up to SPOT_MAX_M, SPOT_DIRECTIONS each, starting from the side the path arrives from),
+    those whose footprint comes closest to the object under the path's end first (the one it is brought
+    to), nearest the end among equals."""
+    path_world = np.asarray(path_world, float)
+    end = path_world[-1, :2]
     half = footprint_m(scene, index)
-    top = stable_support_m(scene, index, end, half, free=False)
-    if top is not None:
-        return end, top
-    back = np.asarray(path_world, float)[0, :2] - end
+    if (top := stable_support_m(scene, index, end, half, free=False)) is not None:
+        yield end, top
+    back = path_world[0, :2] - end
     a0 = float(np.arctan2(back[1], back[0])) if np.linalg.norm(back) > 1e-9 else 0.0
     angles = a0 + 2 * np.pi * np.arange(SPOT_DIRECTIONS) / SPOT_DIRECTIONS
-    for r in np.arange(SPOT_STEP_M, SPOT_MAX_M + 1e-9, SPOT_STEP_M):
-        for a in angles:
-            xy = end + r * np.array([np.cos(a), np.sin(a)])
-            if (top := stable_support_m(scene, index, xy, half, free=True)) is not None:
-                return xy, top
+    radii = np.arange(SPOT_STEP_M, SPOT_MAX_M + 1e-9, SPOT_STEP_M)
+    xy = (end + radii[:, None, None] * np.stack([np.cos(angles), np.sin(angles)], -1)[None]).reshape(-1, 2)
+    under = _object_under(scene, index, end)
+    if under is not None:  # stable sort: ring order among spots as close to the goal's footprint
+        v = posed_vertices(scene, under)[:, :2]
+        gap = np.linalg.norm(np.maximum(0.0, np.maximum(v.min(0) - (xy + half), (xy - half) - v.max(0))), axis=1)
+        xy = xy[np.argsort(np.round(gap / SPOT_STEP_M), kind="stable")]
+    for p in xy:
+        if (top := stable_support_m(scene, index, p, half, free=True)) is not None:
+            yield p, top
+
+
+def stands_there(scene: SimScene, index: int, xy: np.ndarray, top_m: float) -> bool:
+    """Whether Layout.objects[index], let go alone PROBE_DROP_M above top_m [m] with its footprint centred
+    at xy (2,) [m] (orientation as it rests now), comes to rest there as set (PROBE_TILT_DEG, PROBE_SHIFT_M)
+    without moving any other object (PROBE_OTHERS_*), after PROBE_S of physics in a scratch copy of the
+    settled scene (the scene itself is untouched)."""
+    m, body = scene.model, scene.object_body_ids[index]
+    d = mujoco.MjData(m)
+    d.qpos[:] = scene.data.qpos
+    v = posed_vertices(scene, index)
+    bottom = np.array([*(v[:, :2].min(0) + v[:, :2].max(0)) / 2, v[:, 2].min()])
+    adr = int(m.jnt_qposadr[m.body_jntadr[body]])
+    d.qpos[adr:adr + 3] += np.array([*xy, top_m + PROBE_DROP_M]) - bottom
+    mujoco.mj_forward(m, d)
+    rest = {b: (d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy()) for b in scene.object_body_ids}
+    for _ in range(round(PROBE_S / scene.cfg.timestep_s)):
+        mujoco.mj_step(m, d)
+    for b, (p0, R0) in rest.items():
+        tilt, shift = _tilt_deg(R0, d.xmat[b].reshape(3, 3)), d.xpos[b] - p0
+        if b == body and (tilt > PROBE_TILT_DEG or np.linalg.norm(shift[:2]) > PROBE_SHIFT_M):
+            return False
+        if b != body and (tilt > PROBE_OTHERS_TILT_DEG or np.linalg.norm(shift) > PROBE_OTHERS_SHIFT_M):
+            return False
+    return True
+
+
+def set_down_clear(scene: SimScene, index: int, grasp: Grasp, path_world: np.ndarray,
+                   spot: tuple[np.ndarray, float], sweep: Sweep) -> bool:
+    """Whether the floating hand, holding Layout.objects[index] by `grasp`, moves from the path's end
+    across and down to the release above `spot` (xy, support top) with neither the hand nor the object
+    touching another object, and then the hand, opened, the last release_clearance_m down and back along
+    its approach by cfg.approach_m (see `carry_waypoints`), all within `sweep`'s margin."""
+    cfg, T = scene.cfg, grasp.T_world_from_grasp
+    wp = carry_waypoints(scene, index, grasp, path_world, spot)
+    if not sweep.clear(T[:3, :3], wp[-4:-1], grasp.width_m / 2, T):
+        return False
+    down = wp[-2] - [0.0, 0.0, cfg.release_clearance_m]
+    return sweep.clear(T[:3, :3], np.stack([wp[-2], down, down - T[:3, 2] * cfg.approach_m]),
+                       release_opening_m(scene, grasp))
+
+
+def set_down_xy(scene: SimScene, index: int, path_world: np.ndarray, grasp: Grasp | None = None,
+                sweep: Sweep | None = None) -> tuple[np.ndarray, float]:
+    """(xy (2,) [m], support top z [m]) where Layout.objects[index], carried to path_world[-1] (N, 3)
+    [m], is set down, from the settled scene: the first of `spot_candidates` where it stands
+    (`stands_there`) and, with the floating hand's `grasp`, whose set-down is clear (`set_down_clear`,
+    with `sweep` when given); else the first candidate; else the path's end over the highest surface
+    found there."""
+    path_world = np.asarray(path_world, float)
+    if grasp is not None and sweep is None and isinstance(scene.driver, FloatingHand):
+        sweep = Sweep(scene, index, SWEEP_MARGIN_M)
+    first = None
+    for spot in spot_candidates(scene, index, path_world):
+        first = first or spot
+        if ((sweep is None or grasp is None or set_down_clear(scene, index, grasp, path_world, spot, sweep))
+                and stands_there(scene, index, *spot)):
+            return spot
+    if first is not None:
+        return first
+    end = path_world[-1, :2]
     return end, float(support_heights_m(scene, end[None], index).max())
 
 
@@ -222,14 +312,16 @@ def lower_until_resting(scene: SimScene, index: int, floor_m: float) -> bool:
     return False
 
 
-def carry_and_release(scene: SimScene, index: int, grasp: Grasp, path_world: np.ndarray) -> tuple[bool, bool]:
+def carry_and_release(scene: SimScene, index: int, grasp: Grasp, path_world: np.ndarray,
+                      spot: tuple[np.ndarray, float] | None = None) -> tuple[bool, bool]:
     """From a settled scene: grasp Layout.objects[index], bring its bottom centre to path_world[0],
-    follow path_world (N, 3) [m], move across to the set-down spot (`set_down_xy`), lower it until it
-    rests on the support there (fast down to just above it, then slowly, see `lower_until_resting`) and
-    open the hand. Returns (both fingers held the object when the carry began, the object turned past
-    cfg.knocked_tilt_deg between the release and the end)."""
+    follow path_world (N, 3) [m], move across to the set-down spot (`spot` as `set_down_xy` returns it,
+    by default `set_down_xy` for this grasp), lower it until it rests on the support there (fast down to
+    just above it, then slowly, see `lower_until_resting`) and open the hand. Returns (both fingers held
+    the object when the carry began, the object turned past cfg.knocked_tilt_deg between the release and
+    the end)."""
     cfg, T = scene.cfg, grasp.T_world_from_grasp
-    spot = set_down_xy(scene, index, path_world)
+    spot = set_down_xy(scene, index, path_world, grasp) if spot is None else spot
     wp = carry_waypoints(scene, index, grasp, path_world, spot)
     grasp_and_lift(scene, grasp)
     grasped = held(scene, index) == 2
@@ -246,19 +338,61 @@ def carry_and_release(scene: SimScene, index: int, grasp: Grasp, path_world: np.
     return grasped, _tilt_deg(R_let_go, R_end) > cfg.knocked_tilt_deg
 
 
+@dataclass(frozen=True)
+class Carry:
+    """How a pick-and-place is run: the grasp, the arm posture (7,) [rad] (None: the floating hand, or
+    the arm's home) and the set-down spot (xy (2,) [m], support top z [m]; None: `set_down_xy`'s)."""
+
+    grasp: Grasp
+    posture: np.ndarray | None = None
+    spot: tuple[np.ndarray, float] | None = None
+
+
+def approach_clear(scene: SimScene, grasp: Grasp, sweep: Sweep) -> bool:
+    """Whether the floating hand, fingers open for `grasp`, reaches it from the pre-grasp (cfg.approach_m
+    back along its approach) without coming within the sweep's margin of another object."""
+    T = grasp.T_world_from_grasp
+    pre = T[:3, 3] - T[:3, 2] * scene.cfg.approach_m
+    return sweep.clear(T[:3, :3], np.stack([pre, T[:3, 3]]), (grasp.width_m + scene.cfg.open_margin_m) / 2)
+
+
+def _floating_carry(scene: SimScene, index: int, grasps: list[Grasp], path_world: np.ndarray,
+                    top_k: int) -> Carry:
+    """The floating hand's Carry (see `plan_carry`), from the settled scene."""
+    sweep = Sweep(scene, index, SWEEP_MARGIN_M)
+    spots = list(spot_candidates(scene, index, path_world))
+    fallback = None
+    for g in grasps[:top_k]:
+        if not approach_clear(scene, g, sweep):
+            continue
+        for spot in spots:
+            if set_down_clear(scene, index, g, path_world, spot, sweep) and stands_there(scene, index, *spot):
+                T = g.T_world_from_grasp
+                if sweep.clear(T[:3, :3], carry_waypoints(scene, index, g, path_world, spot)[:-3], g.width_m / 2, T):
+                    return Carry(g, None, spot)
+                fallback = fallback or Carry(g, None, spot)
+                break
+    return fallback or Carry(grasps[0], None, set_down_xy(scene, index, path_world))
+
+
 def plan_carry(scene: SimScene, index: int, grasps: list[Grasp], path_world: np.ndarray,
-               top_k: int = GRASP_CHOICES) -> tuple[Grasp, np.ndarray | None] | None:
-    """(grasp, arm posture) to carry Layout.objects[index] along path_world (N, 3) [m] with; None
-    without grasps. The floating hand takes grasps[0] (posture None). An arm takes the first of the
-    top_k grasps, with the first of the driver's `postures` that parks it and guides its IK, whose whole motion
-    its IK follows with the arm clear of everything but the object (`HandDriver.motion_clear`, a dry run
-    from the settled scene); else grasps[0] in the home posture. Leaves the scene settled."""
+               top_k: int = GRASP_CHOICES) -> Carry | None:
+    """How to carry Layout.objects[index] along path_world (N, 3) [m]; None without grasps. The floating
+    hand takes, of the top_k grasps whose approach is clear (`approach_clear`), the first with a set-down
+    spot whose set-down is clear and where the object stands (`set_down_xy`'s candidates in order), and
+    among those the first whose lift and carry along the path keep the object and the hand clear too
+    (objects it touches at rest may stay touching until it has left them); else grasps[0] and
+    `set_down_xy`'s spot. An arm takes the first of the top_k grasps, with the first of the driver's
+    `postures` that parks it and guides its IK, whose whole motion its IK follows with the arm clear of
+    everything but the object (`HandDriver.motion_clear`, a dry run from the settled scene); else
+    grasps[0] in the home posture. Leaves the scene settled."""
     if not grasps:
         return None
-    driver = scene.driver
+    path_world, driver = np.asarray(path_world, float), scene.driver
     if not driver.postures:  # a floating hand reaches every grasp the same way
-        return grasps[0], None
-    path_world, body, q_home = np.asarray(path_world, float), scene.object_body_ids[index], driver.posture
+        settle(scene)
+        return _floating_carry(scene, index, grasps, path_world, top_k)
+    body, q_home = scene.object_body_ids[index], driver.posture
     try:
         for g in grasps[:top_k]:
             T_pre = g.T_world_from_grasp.copy()
@@ -268,8 +402,8 @@ def plan_carry(scene: SimScene, index: int, grasps: list[Grasp], path_world: np.
                 driver.set_posture(q)
                 settle(scene)
                 if driver.motion_clear(scene, T_pre, carry_waypoints(scene, index, g, path_world), body, half):
-                    return g, q
-        return grasps[0], None
+                    return Carry(g, q)
+        return Carry(grasps[0])
     finally:
         driver.set_posture(q_home)
         settle(scene)
@@ -277,12 +411,13 @@ def plan_carry(scene: SimScene, index: int, grasps: list[Grasp], path_world: np.
 
 def pick_and_place(scene: SimScene, index: int, grasp: Grasp, path_world: np.ndarray,
                    goal_xy: np.ndarray | None = None, posture: np.ndarray | None = None,
-                   goal_index: int | None = None) -> PlaceTrial:
+                   goal_index: int | None = None, spot: tuple[np.ndarray, float] | None = None) -> PlaceTrial:
     """Run one pick-and-place of Layout.objects[index] along path_world (N, 3) [m] from a fresh scene
     (see PlaceTrial). The goal: with `goal_index`, the object it is to be brought to (success: the
     footprints at most cfg.place_tolerance_m apart, beside or on top); else the point goal_xy (2,) [m],
     by default the path's end in xy (success: the object's centre within cfg.place_tolerance_m of it).
-    An arm is parked in and guided by `posture` (7,) [rad] for this run when given (see `plan_carry`)."""
+    An arm is parked in and guided by `posture` (7,) [rad] for this run when given, and the object is set
+    down at `spot` when given (see `plan_carry`)."""
     path_world = np.asarray(path_world, float)
     goal = path_world[-1, :2] if goal_xy is None else np.asarray(goal_xy, float)
     q_home = None if posture is None else scene.driver.posture
@@ -292,7 +427,7 @@ def pick_and_place(scene: SimScene, index: int, grasp: Grasp, path_world: np.nda
         settle(scene)
         rest = [body_pose(scene, b) for b in scene.object_body_ids]
         try:
-            (grasped, tipped), reachable = carry_and_release(scene, index, grasp, path_world), True
+            (grasped, tipped), reachable = carry_and_release(scene, index, grasp, path_world, spot), True
         except Unreachable:
             grasped, tipped, reachable = held(scene, index) == 2, False, False
     finally:

@@ -31,6 +31,7 @@ class Card:
     metrics: Mapping[str, object] = field(default_factory=dict)
     result: str | None = None  # pass / fail / invalid, when predictions are given
     pred_image_rel: str | None = None  # a second image, truth and prediction, shown beside the first
+    executed: str | None = None  # the answer executed in simulation: "success", "failed: <reason>", ...
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,7 @@ class ReportPage:
     scores: Mapping[str, object] | None = None  # bopask.score output
     worst: Mapping[str, Sequence[Card]] | None = None  # type → worst cards, worst first
     sample: str = ""  # what the gallery is a sample of, e.g. "a seeded sample of up to 12 per type, of 270 records"
+    executed: Mapping[str, tuple[int, int]] | None = None  # {type: (answers executed, succeeded)} in simulation
 
 
 CSS = """
@@ -72,6 +74,7 @@ font-size:11px}.tag{display:inline-block;border-radius:3px;padding:0 5px;color:#
 main{max-width:100%;box-sizing:border-box}header{overflow-wrap:anywhere}
 .pair{display:grid;grid-template-columns:1fr 1fr;gap:4px}.pair figure{margin:0}
 .pair figcaption{text-align:center;color:#555}#no-match{color:#c44e52}
+.executed{font-weight:600}.executed.ok{color:#2e8b57}.executed.bad{color:#c44e52}
 details pre{max-height:320px;overflow:auto;max-width:100%;box-sizing:border-box;background:#fff;border:1px solid #d5d8de;padding:6px;font-size:11px}
 """
 
@@ -141,11 +144,14 @@ def _card(c: Card, pred_in_image: bool = False) -> str:
                   f'<figure>{_img(c.pred_image_rel, "truth and prediction")}<figcaption>model</figcaption></figure></div>')
     else:
         images = _img(c.image_rel, "truth and prediction" if pred_in_image else "ground truth overlay")
+    executed = "" if c.executed is None else (
+        f'<div class="executed {"ok" if c.executed == "success" else "bad"}" data-executed="{escape(c.executed)}">'
+        f"executed in simulation: {escape(c.executed)}</div>")
     return (f'<article class="card" data-type="{escape(c.type)}" data-scene="{escape(c.scene)}" '
             f'data-answer="{escape(c.answer_class)}" data-result="{escape(c.result or "none")}" data-id="{escape(c.id)}">'
             f'{images}<div>{tags}</div><div class="id">{escape(c.id)}</div><div class="q">{_text(c.question)}</div>'
             f"<div>truth:</div><pre>{_text(c.answer)}</pre>{pred}"
-            + (f"<div>{metrics}</div>" if metrics else "") + "</article>")
+            + (f"<div>{metrics}</div>" if metrics else "") + executed + "</article>")
 
 
 def _select(name: str, label: str, values: Sequence[str], names: Mapping[str, str] | None = None) -> str:
@@ -163,11 +169,39 @@ def _summary_table(summary: Mapping[str, object]) -> str:
     return f"<table><tr><th>what</th><th>count</th></tr>{head}{rows}</table>"
 
 
-def _scores_table(scores: Mapping[str, object]) -> str:
-    """`bopask score` output: one row per type (n, invalid, missing, its metrics), then the overall counts."""
-    per_type = {k: v for k, v in scores.get("types", {}).items() if isinstance(v, Mapping)}
+EXECUTED_COLUMNS = ("executed", "executed_success")  # answers run in simulation, and the share that succeeded [%]
+
+
+def _executed_columns(executed: Mapping[str, tuple[int, int]] | None) -> dict[str, dict[str, object]]:
+    """{type: {"executed": n, "executed_success": rate [%]}} of the types executed in simulation."""
+    return {t: {"executed": n, "executed_success": 100.0 * ok / n if n else None}
+            for t, (n, ok) in (executed or {}).items()}
+
+
+def _executed_table(executed: Mapping[str, tuple[int, int]]) -> str:
+    """Execution rates alone (a report with executed outcomes but no scored predictions)."""
+    cols = _executed_columns(executed)
+    head = "<tr><th>type</th>" + "".join(f"<th>{k.replace('_', '_<wbr>')}</th>" for k in EXECUTED_COLUMNS) + "</tr>"
+    rows = "".join(f'<tr data-type="{escape(t)}"><td>{escape(t)}</td>'
+                   + "".join(f"<td>{'–' if v[k] is None else _fmt(v[k])}</td>" for k in EXECUTED_COLUMNS) + "</tr>"
+                   for t, v in cols.items())
+    return f'<table id="executed-table">{head}{rows}</table><p>{EXECUTED_NOTE}</p>'
+
+
+EXECUTED_NOTE = ("executed: answers run in MuJoCo by `bopask simulate predictions`; executed_success in % of them "
+                 "(an answer that could not be lifted to 3D counts as failed; docs/execution.md).")
+
+
+def _scores_table(scores: Mapping[str, object], executed: Mapping[str, tuple[int, int]] | None = None) -> str:
+    """`bopask score` output: one row per type (n, invalid, missing, its metrics, and, when answers were
+    executed in simulation, how many and the share that succeeded), then the overall counts."""
+    per_type = {k: dict(v) for k, v in scores.get("types", {}).items() if isinstance(v, Mapping)}
+    for t, cols in _executed_columns(executed).items():
+        if t in per_type:
+            per_type[t].update(cols)
     counts = ("n", "invalid", "missing")
-    keys = list(dict.fromkeys(k for v in per_type.values() for k in v if k not in counts))
+    keys = list(dict.fromkeys(k for v in per_type.values() for k in v if k not in counts and k not in EXECUTED_COLUMNS))
+    keys += [k for k in EXECUTED_COLUMNS if executed]
     # a break after "_" lets a narrow screen wrap long metric names (nce_sym) rather than cut the table
     head = "<tr><th>type</th>" + "".join(f"<th>{escape(k).replace('_', '_<wbr>')}</th>" for k in (*counts, *keys)) + "</tr>"
     rows = "".join(f'<tr data-type="{escape(t)}"><td>{escape(t)}</td>' + "".join(
@@ -179,7 +213,8 @@ def _scores_table(scores: Mapping[str, object]) -> str:
     notes = "".join(f'<p class="no-answer">{escape(str(n))}</p>' for n in scores.get("notes", []))
     return (f'<table id="scores-table">{head}{rows}</table><p>overall: {extra}; metric_version {version}; '
             f"coords {escape(str(scores.get('coords', '')))}. Metrics: % for iou, sr, recall, precision, accuracy; "
-            "nce in units of the finger-base distance; dist_px in pixels (docs/metrics.md).</p>" + notes)
+            "nce in units of the finger-base distance; dist_px in pixels (docs/metrics.md)."
+            + (f" {EXECUTED_NOTE}" if executed else "") + "</p>" + notes)
 
 
 def _manifest_line(manifest: Mapping[str, object]) -> str:
@@ -221,13 +256,16 @@ def render_page(page: ReportPage) -> str:
         + escape(json.dumps(page.manifest, indent=1)) + "</pre></details></section>",
     ]
     if page.scores is not None:
-        parts += ['<section id="scores"><h2>Scores per type</h2><div class="scroll">', _scores_table(page.scores),
-                  "</div></section>"]
+        parts += ['<section id="scores"><h2>Scores per type</h2><div class="scroll">',
+                  _scores_table(page.scores, page.executed), "</div></section>"]
         parts.append('<section id="worst"><h2>Worst cases</h2>')
         for t, wc in (page.worst or {}).items():
             parts.append(f'<h3>{escape(t)}</h3><div class="grid worst" data-type="{escape(t)}">'
                          + "".join(_card(c, pred_in_image=True) for c in wc) + "</div>")
         parts.append("</section>")
+    elif page.executed is not None:
+        parts += ['<section id="executed"><h2>Executed in simulation</h2><div class="scroll">',
+                  _executed_table(page.executed), "</div></section>"]
     parts += [
         '<section id="gallery-section"><h2>Samples</h2>',
         f'<p id="sample-size">{len(cards)} cards: {escape(page.sample or "every record")}.</p>',

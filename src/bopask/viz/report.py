@@ -1,8 +1,8 @@
 """`write_report`: OUT/report/index.html (offline, self-contained) plus overlay thumbnails under it.
 
 Reads only OUT (records, manifest, images) and, optionally, a predictions JSONL scored with
-`bopask.score`. The gallery is a capped, seeded sample per type, so the same inputs write the
-same files.
+`bopask.score` and the per-sample outcomes of executing them (`bopask simulate predictions --per-sample`).
+The gallery is a capped, seeded sample per type, so the same inputs write the same files.
 """
 
 from __future__ import annotations
@@ -46,8 +46,9 @@ PASS_RULES = {"pose": ("iou", 50.0), "grasp": ("sr", 100.0), "trajectory": ("sr"
 @dataclass(frozen=True)
 class ReportConfig:
     """out: a dataset folder written by `generate` (holds qa/*.jsonl). predictions: JSONL of
-    {"id", "prediction"} to score and show. per_type: gallery samples per type; worst: worst cases per
-    type; thumb_px: longest side of a thumbnail [px]; seed: the gallery's sample; coords: the
+    {"id", "prediction"} to score and show. executed: the per-sample outcomes of executing answers in
+    simulation (`simulate predictions --per-sample`). per_type: gallery samples per type; worst: worst
+    cases per type; thumb_px: longest side of a thumbnail [px]; seed: the gallery's sample; coords: the
     predictions' coordinate dialect (None: as each question asked)."""
 
     out: Path = argument("dataset folder written by `bopask generate` (holds qa/)")
@@ -55,6 +56,8 @@ class ReportConfig:
     per_type: int = option(12, "gallery samples per question type")
     worst: int = option(6, "worst cases shown per type (with --predictions)")
     coords: str | None = option(None, "coordinate dialect of the predictions (default: as asked)")
+    executed: Path | None = option(None, "JSONL written by `bopask simulate predictions --per-sample`: each "
+                                         "card's executed outcome and the execution rate per type")
     seed: int = option(0, "seed of the gallery's sample")
     thumb_px: int = 640
     progress: bool = True  # on stderr: images drawn, rate, time left
@@ -67,6 +70,8 @@ class ReportConfig:
             raise InputError("not a manifest written by `bopask generate` (must be a JSON object)", manifest)
         if self.coords is not None and self.coords not in DIALECTS:
             raise InputError(f"unknown --coords {self.coords!r}; choose one of: {', '.join(DIALECTS)}")
+        if self.executed is not None and not Path(self.executed).is_file():
+            raise InputError("file not found (--executed: a `simulate predictions --per-sample` file)", self.executed)
         for name in ("per_type", "worst"):
             if getattr(self, name) < 0:
                 raise InputError(f"--{name.replace('_', '-')} must be at least 0, got {getattr(self, name)}")
@@ -195,6 +200,41 @@ def score_for_report(out: Path, predictions: Path, report_dir: Path, coords: str
     return ScoredPredictions(metrics, worst_ids, rows, texts)
 
 
+@dataclass(frozen=True)
+class ExecutedOutcomes:
+    """Answers executed in simulation (`bopask simulate predictions --per-sample` rows): per type how many
+    were executed and how many succeeded, and the outcome text of the records the page shows."""
+
+    counts: Mapping[str, tuple[int, int]]  # {type: (executed, succeeded)}; not liftable counts as failed
+    outcomes: Mapping[str, str]  # {record id: "success" | "failed: <reason>" | "not executed: <reason>"}
+
+
+def outcome_text(row: Mapping) -> str:
+    """One `simulate predictions --per-sample` row as a card shows it."""
+    if row["success"]:
+        return "success"
+    return f"{'failed' if row['valid'] else 'not executed'}: {row.get('reason') or 'unknown'}"
+
+
+def read_executed(path: Path, keep: Collection[str] | None = None) -> ExecutedOutcomes:
+    """Stream a `simulate predictions --per-sample` file: the counts per type of every row and the outcome
+    texts of the ids in `keep` (None: every id). A row without id, type, valid and success is bad input."""
+    from bopask.answers.records import iter_jsonl
+
+    counts: dict[str, list[int]] = {}
+    outcomes: dict[str, str] = {}
+    for n, row in iter_jsonl(Path(path)):
+        if not isinstance(row, dict) or not {"id", "type", "valid", "success"} <= row.keys():
+            raise InputError(f"line {n}: not a `simulate predictions --per-sample` row "
+                             "(needs id, type, valid, success)", path)
+        c = counts.setdefault(str(row["type"]), [0, 0])
+        c[0] += 1
+        c[1] += bool(row["success"])
+        if keep is None or row["id"] in keep:
+            outcomes[str(row["id"])] = outcome_text(row)
+    return ExecutedOutcomes({t: (a, b) for t, (a, b) in counts.items()}, outcomes)
+
+
 def _prediction_overlay(row: Mapping | None) -> tuple[np.ndarray | None, bool | None]:
     """What to draw of a per-sample row: points (N, 2) [px] or a yes/no label."""
     if row is None or row["parsed"] is None:
@@ -257,13 +297,14 @@ def _overlay_file(cfg: ReportConfig, record: Mapping, anchors: Mapping, dest: Pa
     return f"{THUMB_DIR}/{name}"
 
 
-def _card(record: Mapping, image_rel: str, **extra) -> Card:
+def _card(record: Mapping, image_rel: str, executed: ExecutedOutcomes | None = None, **extra) -> Card:
     return Card(id=record["id"], type=record["type"], scene=scene_key(record), answer_class=answer_class(record),
-                image_rel=image_rel, question=record["question"], answer=record["answer"], **extra)
+                image_rel=image_rel, question=record["question"], answer=record["answer"],
+                executed=None if executed is None else executed.outcomes.get(record["id"]), **extra)
 
 
 def _scored_card(cfg: ReportConfig, record: Mapping, scored: ScoredPredictions, anchors: Mapping, dest: Path,
-                 beside_truth: bool) -> Card:
+                 beside_truth: bool, executed: ExecutedOutcomes | None = None) -> Card:
     """A card with the prediction drawn over the truth (and, when beside_truth, the truth alone next to it).
     An answer that could not be read draws nothing of the model: its image says so instead."""
     row = scored.rows.get(record["id"])
@@ -272,7 +313,7 @@ def _scored_card(cfg: ReportConfig, record: Mapping, scored: ScoredPredictions, 
     metrics = {k: v for k, v in (row or {}).items()
                if k not in ("id", "type", "valid", "parsed", "parsed_published") and v is not None}
     text = scored.texts.get(record["id"])
-    common = dict(prediction=None if text is None else str(text), metrics=metrics, result=result)
+    common = dict(prediction=None if text is None else str(text), metrics=metrics, result=result, executed=executed)
     note = NO_ANSWER if result == "invalid" else None
     if not beside_truth:
         return _card(record, _overlay_file(cfg, record, anchors, dest, "_pred", pts, label, note=note), **common)
@@ -323,6 +364,7 @@ def _build_report(cfg: ReportConfig, report_dir: Path) -> None:
         scored = replace(scored, metrics={**scored.metrics, "per_sample": str(out / REPORT_DIR / PER_SAMPLE_FILE)})
     worst_ids = {} if scored is None else scored.worst
     wanted = set(shown).union(*worst_ids.values())
+    executed = None if cfg.executed is None else read_executed(Path(cfg.executed), keep=wanted)
     by_id = {r["id"]: r for r in iter_records(out) if r["id"] in wanted}
     frames = {frame_key(r) for r in by_id.values()}
     anchors = frame_anchors(r for r in iter_records(out) if frame_key(r) in frames)
@@ -330,9 +372,9 @@ def _build_report(cfg: ReportConfig, report_dir: Path) -> None:
     with Progress(len(shown) + sum(map(len, worst_ids.values())), "report", "card", enabled=cfg.progress) as bar:
         for r in (by_id[i] for i in shown):
             if scored is None:
-                gallery.append(_card(r, _overlay_file(cfg, r, anchors, img_dir, "")))
+                gallery.append(_card(r, _overlay_file(cfg, r, anchors, img_dir, ""), executed))
             else:
-                gallery.append(_scored_card(cfg, r, scored, anchors, img_dir, beside_truth=False))
+                gallery.append(_scored_card(cfg, r, scored, anchors, img_dir, beside_truth=False, executed=executed))
             bar.update()
         worst = None
         if scored is not None:
@@ -340,9 +382,11 @@ def _build_report(cfg: ReportConfig, report_dir: Path) -> None:
             for t, ids in worst_ids.items():
                 worst[t] = []
                 for i in ids:
-                    worst[t].append(_scored_card(cfg, by_id[i], scored, anchors, img_dir, beside_truth=True))
+                    worst[t].append(_scored_card(cfg, by_id[i], scored, anchors, img_dir, beside_truth=True,
+                                                 executed=executed))
                     bar.update()
     page = ReportPage(title=f"bopask report — {out.resolve().name}", summary=stats.summary(), manifest=manifest, plots=dataset_plots(stats),
                       gallery=gallery, scores=None if scored is None else scored.metrics, worst=worst,
+                      executed=None if executed is None else executed.counts,
                       sample=f"a seeded sample of up to {cfg.per_type} per type, of {stats.n_records} records")
     (report_dir / "index.html").write_text(render_page(page), encoding="utf-8")
