@@ -11,6 +11,7 @@ from bopask.scene import Layout, SceneObject
 
 pytest.importorskip("mujoco")
 
+from bopask.grasp.types import Grasp  # noqa: E402
 from bopask.sim.build import build_scene  # noqa: E402
 from bopask.sim.config import SimConfig  # noqa: E402
 from bopask.sim.place import pick_and_place  # noqa: E402
@@ -99,3 +100,25 @@ def test_a_flat_top_is_kept_as_the_set_down_spot(box_and_can) -> None:
     settle(box_and_can)
     xy, top = set_down_xy(box_and_can, 0, np.array([[0, 0, 0.2], [0.15, 0.0, 0.2]]))
     assert np.allclose(xy, [0.15, 0.0]) and top == pytest.approx(0.10, abs=0.003)  # the can's lid
+
+
+def test_the_floating_hand_takes_a_grasp_whose_palm_misses_the_neighbour() -> None:
+    # A post stands 9 cm beside the box: the best-ranked side grasp drives the palm through it, the top one
+    # does not. plan_carry's dry runs choose the top grasp, and physics agrees: only the side grasp moves the post.
+    from bopask.sim.place import plan_carry
+
+    box = SceneObject(1, 0, make_T(np.eye(3), [0, 0, 0.04]), model_of(trimesh.creation.box((0.05, 0.05, 0.08)), 1))
+    post = SceneObject(2, 0, make_T(np.eye(3), [0.0, 0.09, 0.125]),
+                       model_of(trimesh.creation.cylinder(radius=0.015, height=0.25, sections=24), 2))
+    goal = SceneObject(3, 0, make_T(np.eye(3), [0.3, 0.0, 0.025]), model_of(trimesh.creation.box((0.08, 0.08, 0.05)), 3))
+    scene = build_scene(Layout("test/box_post_goal", [box, post, goal], []))
+    R_side = np.stack([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]], axis=1)  # approach −y, from the post's side
+    side = Grasp(make_T(R_side, [0.0, 0.0, 0.04]), 0.05, 1.0, np.zeros((2, 3)))
+    top = top_grasp((0.0, 0.0, 0.07), 0.05)
+    path = np.array([[0.0, 0.0, 0.31], [0.3, 0.0, 0.31], [0.3, 0.0, 0.10]])
+    c = plan_carry(scene, 0, [side, top], path)
+    assert c.grasp is top and c.posture is None
+    r = pick_and_place(scene, 0, c.grasp, path, goal_index=2, spot=c.spot)
+    assert r.success and r.knocked == (), r
+    forced = pick_and_place(scene, 0, side, path, goal_index=2)
+    assert not forced.success and 1 in forced.knocked, forced

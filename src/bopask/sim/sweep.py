@@ -36,8 +36,9 @@ class Sweep:
     def __init__(self, scene: SimScene, index: int, margin_m: float = 0.01, step_m: float = 0.01) -> None:
         if not isinstance(scene.driver, FloatingHand):
             raise ValueError("Sweep drives the floating hand; an arm's motions are checked by arm_drive.motion_clear")
-        self.scene, self.index, self.margin_m, self.step_m = scene, index, float(margin_m), float(step_m)
-        # A copy of the model whose hand and carried-object geoms report contacts within the margin.
+        self.scene, self.margin_m, self.step_m = scene, float(margin_m), float(step_m)
+        # A copy of the model whose hand and carried-object geoms report contacts within the margin, with
+        # the other objects only (contype/conaffinity bits), so that each query detects nothing else.
         self.model = copy.copy(scene.model)
         self.data = mujoco.MjData(self.model)
         self.data.qpos[:] = scene.data.qpos
@@ -46,7 +47,10 @@ class Sweep:
         self.body = scene.object_body_ids[index]
         self.others = np.array(sorted(set(scene.object_body_ids) - {self.body}), int)
         mine = np.isin(self.model.geom_bodyid, np.append(self.hand_bodies, self.body))
+        theirs = np.isin(self.model.geom_bodyid, self.others)
         self.model.geom_margin[mine] = self.margin_m
+        self.model.geom_contype[:] = np.where(theirs, 1, 0)
+        self.model.geom_conaffinity[:] = np.where(mine, 1, 0)
         self.obj_qpos_adr = int(self.model.jnt_qposadr[self.model.body_jntadr[self.body]])
         T = np.eye(4)
         T[:3, :3] = np.asarray(scene.data.xmat[self.body]).reshape(3, 3)
