@@ -310,7 +310,10 @@ def lift_path(points_px: np.ndarray, K: np.ndarray, T_world_from_cam: np.ndarray
               ref_path_2d: np.ndarray | None = None) -> np.ndarray | None:
     """World path (N, 3) [m] of points_px (N, 2). With heights_m (R,) [m], the heights the planner used at
     the points of its path ref_path_2d (R, 2) [px] (a record's `heights_m` and `path_2d`), each ray meets
-    its height (`answer_heights`), so the ends come over the objects the planner ended over; else, with
+    its height (`answer_heights`), so the ends come over the objects the planner ended over; with ends_xy
+    too, each end is instead the point of its ray nearest its object's centre at that height (a ray that
+    meets its height at a grazing angle, from a camera about as high, would move the end by far more than
+    a pixel's worth along the table); else, with
     ends_xy (2, 2) [m] (centres of the object to move and of its goal), the ends' heights are where their
     rays pass over those centres and the points between are interpolated by image arc length; without
     either, every ray meets the plane z = height_m. None when fewer than 2 points or a ray misses its
@@ -330,6 +333,10 @@ def lift_path(points_px: np.ndarray, K: np.ndarray, T_world_from_cam: np.ndarray
         heights = h0 + (h1 - h0) * arc / arc[-1] if arc[-1] > 0 else np.full(len(pts), h0)
     with np.errstate(divide="ignore", invalid="ignore"):
         t = (heights - origin[2]) / d[:, 2]
+    if heights_m is not None and ref_path_2d is not None and ends_xy is not None:
+        for j, k in ((0, 0), (1, len(pts) - 1)):
+            target = np.array([*np.asarray(ends_xy[j], float), heights[k]])
+            t[k] = float((target - origin) @ d[k]) / float(d[k] @ d[k])
     if not np.all(np.isfinite(t) & (t > 0)):
         return None
     return origin + t[:, None] * d

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass
+from itertools import islice
 
 import mujoco
 import numpy as np
@@ -23,7 +24,7 @@ from bopask.sim import hand
 from bopask.sim.floating import FloatingHand
 from bopask.sim.scene import SimScene, Unreachable, body_pose, posed_vertices
 from bopask.sim.sweep import Sweep
-from bopask.sim.trial import grasp_and_lift, held, settle
+from bopask.sim.trial import grasp_and_lift, grasp_trial, held, settle
 
 GUARD_STEPS = 5  # physics steps between contact checks while setting an object down
 GUARD_BELOW_M = 0.01  # a guarded descent gives up this far below the floor
@@ -41,6 +42,8 @@ PROBE_SHIFT_M = 0.02  # ... and drifts by at most this in xy
 PROBE_OTHERS_TILT_DEG = 5.0  # ... and no other object turns by more than this
 PROBE_OTHERS_SHIFT_M = 0.01  # ... or moves by more than this
 SWEEP_MARGIN_M = 0.01  # the hand and the carried object keep this from other objects in the dry runs
+SWING_DEG = 10.0  # a carry's grasp holds the object through a grasp trial turning it by at most this
+SPOT_TRIES = 64  # a grasp's set-down is dry-run at this many spots at most (then the first is taken)
 
 
 @dataclass(frozen=True)
@@ -217,13 +220,13 @@ def set_down_xy(scene: SimScene, index: int, path_world: np.ndarray, grasp: Gras
     """(xy (2,) [m], support top z [m]) where Layout.objects[index], carried to path_world[-1] (N, 3)
     [m], is set down, from the settled scene: the first of `spot_candidates` where it stands
     (`stands_there`) and, with the floating hand's `grasp`, whose set-down is clear (`set_down_clear`,
-    with `sweep` when given); else the first candidate; else the path's end over the highest surface
-    found there."""
+    with `sweep` when given), of the first SPOT_TRIES; else the first candidate; else the path's end over
+    the highest surface found there."""
     path_world = np.asarray(path_world, float)
     if grasp is not None and sweep is None and isinstance(scene.driver, FloatingHand):
         sweep = Sweep(scene, index, SWEEP_MARGIN_M)
     first = None
-    for spot in spot_candidates(scene, index, path_world):
+    for spot in islice(spot_candidates(scene, index, path_world), SPOT_TRIES):
         first = first or spot
         if ((sweep is None or grasp is None or set_down_clear(scene, index, grasp, path_world, spot, sweep))
                 and stands_there(scene, index, *spot)):
@@ -360,12 +363,28 @@ def _floating_carry(scene: SimScene, index: int, grasps: list[Grasp], path_world
                     top_k: int) -> Carry:
     """The floating hand's Carry (see `plan_carry`), from the settled scene."""
     sweep = Sweep(scene, index, SWEEP_MARGIN_M)
-    spots = list(spot_candidates(scene, index, path_world))
+    found: list[tuple[np.ndarray, float]] = []
+    more = spot_candidates(scene, index, path_world)
+
+    def spots() -> Iterator[tuple[np.ndarray, float]]:
+        """The candidates in order, each probed once for all grasps (most carries stop at the first few)."""
+        yield from found
+        for spot in more:
+            found.append(spot)
+            yield spot
+
     fallback = None
     for g in grasps[:top_k]:
         if not approach_clear(scene, g, sweep):
             continue
-        for spot in spots:
+        # picked, lifted and shaken, it neither slips out nor swings in the fingers: nor will it in the carry
+        R_rest = body_pose(scene, scene.object_body_ids[index])[:3, :3]
+        holds = grasp_trial(scene, index, g).success
+        holds = holds and _tilt_deg(R_rest, body_pose(scene, scene.object_body_ids[index])[:3, :3]) <= SWING_DEG
+        settle(scene)
+        if not holds:
+            continue
+        for spot in islice(spots(), SPOT_TRIES):
             if set_down_clear(scene, index, g, path_world, spot, sweep) and stands_there(scene, index, *spot):
                 T = g.T_world_from_grasp
                 if sweep.clear(T[:3, :3], carry_waypoints(scene, index, g, path_world, spot)[:-3], g.width_m / 2, T):
@@ -378,7 +397,9 @@ def _floating_carry(scene: SimScene, index: int, grasps: list[Grasp], path_world
 def plan_carry(scene: SimScene, index: int, grasps: list[Grasp], path_world: np.ndarray,
                top_k: int = GRASP_CHOICES) -> Carry | None:
     """How to carry Layout.objects[index] along path_world (N, 3) [m]; None without grasps. The floating
-    hand takes, of the top_k grasps whose approach is clear (`approach_clear`), the first with a set-down
+    hand takes, of the top_k grasps whose approach is clear (`approach_clear`) and that hold the object
+    through a grasp trial (`bopask.sim.trial.grasp_trial`: lift and shake) turning by at most SWING_DEG
+    in the fingers, the first with a set-down
     spot whose set-down is clear and where the object stands (`set_down_xy`'s candidates in order), and
     among those the first whose lift and carry along the path keep the object and the hand clear too
     (objects it touches at rest may stay touching until it has left them); else grasps[0] and
