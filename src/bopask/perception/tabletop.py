@@ -238,7 +238,9 @@ def segment_tabletop(rgb: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_worl
     small_px = np.zeros(n + 1)
     small_px[cl_ids] = cfg.min_area_m2 / (np.asarray(cl_z) / f) ** 2
     part = _merge_details(part, cluster, a, b, fgf, small_px[cluster], cfg.enclosed_fraction)
-    part = _split_peaks(part.reshape(H, W), np.nan_to_num(h), small_px[cluster].reshape(H, W), cfg)
+    same = near & (dE <= cthr) & ~step
+    part = _split_peaks(part.reshape(H, W), np.nan_to_num(h), small_px[cluster].reshape(H, W),
+                        same[:H * (W - 1)].reshape(H, W - 1), same[H * (W - 1):].reshape(H - 1, W), cfg)
     # Low or flat parts of an object (a banana's flank, a cup's inside) lie within the table's noise band but
     # not in its colour: they join the part they touch without a colour edge.
     if table.any():
@@ -275,11 +277,14 @@ def _grow_by_colour(part: np.ndarray, cand: np.ndarray, a: np.ndarray, b: np.nda
     return out
 
 
-def _split_peaks(part: np.ndarray, h: np.ndarray, min_px: np.ndarray, cfg: TabletopConfig) -> np.ndarray:
+def _split_peaks(part: np.ndarray, h: np.ndarray, min_px: np.ndarray, same_h: np.ndarray, same_v: np.ndarray,
+                 cfg: TabletopConfig) -> np.ndarray:
     """Parts (H, W) int (-1 background) split where they hold several height peaks (touching objects of
     one colour or without a clear edge): a coarse watershed of the height h (H, W) [m] over the table, seeded
     by the pieces of a part that stand alone above some level and rise split_prominence_m above it, each of
-    at least min_px (H, W) pixels; the pieces are split again until none holds two peaks.
+    at least min_px (H, W) pixels; the pieces are split again until none holds two peaks. same_h (H, W-1) and
+    same_v (H-1, W) bool: right and down neighbours of one surface without a colour edge between them, the
+    paths along which a peak's basin grows (see `_peak_seeds`).
     """
     out = part.copy()
     nxt = int(part.max()) + 1
@@ -287,7 +292,10 @@ def _split_peaks(part: np.ndarray, h: np.ndarray, min_px: np.ndarray, cfg: Table
     while todo:
         sl, m = todo.pop()
         hh = np.where(m, h[sl], -np.inf)
-        seeds = _peak_seeds(hh, m, float(np.median(min_px[sl][m])), cfg)
+        ys, xs = sl
+        links = (same_h[ys, xs.start:xs.stop - 1], same_v[ys.start:ys.stop - 1, xs])
+        need = float(np.median(min_px[sl][m]))
+        seeds = _peak_seeds(hh, m, need, links, cfg)
         if seeds is None:
             continue
         sub = out[sl]
@@ -300,9 +308,23 @@ def _split_peaks(part: np.ndarray, h: np.ndarray, min_px: np.ndarray, cfg: Table
     return out
 
 
-def _peak_seeds(hh: np.ndarray, m: np.ndarray, need: float, cfg: TabletopConfig) -> np.ndarray | None:
+def _linked_components(nodes: np.ndarray, links: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """Component label (h, w) int (-1 off nodes) of the pixels nodes (h, w) bool joined by the right/down
+    links (h, w-1), (h-1, w) bool."""
+    hgt, wid = nodes.shape
+    idx = np.arange(hgt * wid).reshape(hgt, wid)
+    lh = links[0] & nodes[:, :-1] & nodes[:, 1:]
+    lv = links[1] & nodes[:-1, :] & nodes[1:, :]
+    a = np.concatenate([idx[:, :-1][lh], idx[:-1, :][lv]])
+    b = np.concatenate([idx[:, 1:][lh], idx[1:, :][lv]])
+    return _components(hgt * wid, a, b, np.ones(len(a), bool), nodes.ravel()).reshape(hgt, wid)
+
+
+def _peak_seeds(hh: np.ndarray, m: np.ndarray, need: float, links: tuple[np.ndarray, np.ndarray],
+                cfg: TabletopConfig) -> np.ndarray | None:
     """Labels (h, w) of a part m's pixels by the peak they drain to, or None when it holds one peak.
-    hh (h, w) [m]: heights, -inf off the part; need: pixels a peak must cover above its saddle level."""
+    hh (h, w) [m]: heights, -inf off the part; need: pixels a peak must cover above its saddle level; links:
+    the colour-continuous neighbour pairs of `_split_peaks`."""
     for level in np.arange(np.percentile(hh[m], 2), np.percentile(hh[m], 98), cfg.split_step_m):
         lab, k = ndimage.label(hh > level, np.ones((3, 3)))
         if k < 2:
@@ -313,14 +335,48 @@ def _peak_seeds(hh: np.ndarray, m: np.ndarray, need: float, cfg: TabletopConfig)
         if len(peaks) < 2:
             continue
         seeds = np.where(np.isin(lab, peaks), lab, 0)
-        # Lower pixels join the nearest seed, level by level downwards (a coarse watershed of the height).
+        # Lower pixels join a seed level by level downwards (a coarse watershed of the height), along paths
+        # of one colour: a lower object between two taller ones (a lying bottle) does not drain into them.
         for lower in np.arange(level, np.min(hh[m]) - cfg.split_step_m, -cfg.split_step_m):
             grow = m & (hh > lower) & (seeds == 0)
             if grow.any():
+                comp = _linked_components(grow | (seeds > 0), links)
+                seeds = _drain(seeds, grow, comp)
+        # What no seed reached: its own object where it is object-sized, else the nearest seed's.
+        rest = m & (seeds == 0)
+        if rest.any():
+            comp = _linked_components(rest, links)
+            cid, cnt = np.unique(comp[rest], return_counts=True)
+            nxt = int(seeds.max()) + 1
+            for c in cid[cnt >= need]:
+                seeds[comp == c] = nxt
+                nxt += 1
+            rest = m & (seeds == 0)
+            if rest.any():
                 idx = ndimage.distance_transform_edt(seeds == 0, return_distances=False, return_indices=True)
-                seeds[grow] = seeds[idx[0][grow], idx[1][grow]]
+                seeds[rest] = seeds[idx[0][rest], idx[1][rest]]
         return seeds
     return None
+
+
+def _drain(seeds: np.ndarray, grow: np.ndarray, comp: np.ndarray) -> np.ndarray:
+    """Seeds (h, w) int (0 = none) grown over the pixels grow (h, w) bool: a component comp (h, w) int holding
+    one seed's pixels gives that seed its grow pixels; one holding several gives each grow pixel its nearest
+    seed's label; one holding none stays unseeded."""
+    out = seeds.copy()
+    held = (seeds > 0) & (comp >= 0)
+    pairs = np.unique(np.stack([comp[held], seeds[held]], 1), axis=0)
+    cid, nseed = np.unique(pairs[:, 0], return_counts=True)
+    lut = np.zeros(int(comp.max()) + 2, np.int64)
+    lut[pairs[:, 0] + 1] = pairs[:, 1]
+    lut[cid[nseed > 1] + 1] = -1
+    to = np.where(grow, lut[comp + 1], 0)
+    out[to > 0] = to[to > 0]
+    shared = to < 0
+    if shared.any():
+        idx = ndimage.distance_transform_edt(seeds == 0, return_distances=False, return_indices=True)
+        out[shared] = seeds[idx[0][shared], idx[1][shared]]
+    return out
 
 
 def _finish(part: np.ndarray, world: np.ndarray, z: np.ndarray, over: np.ndarray, f: float,
