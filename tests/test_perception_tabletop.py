@@ -152,3 +152,61 @@ def test_ask_uses_labels_of_a_real_mask(real_root: Path) -> None:
     assert {x["type"] for x in recs} >= {"pose", "grasp", "spatial", "depth"}
     named = {lab for lab in labels.values() for x in recs if lab.lower() in x["question"].lower()}
     assert len(named) >= 5, named
+
+
+def _overhead_scene(heights_m: np.ndarray, rgb: np.ndarray, blur_px: float = 0.0) -> tuple:
+    """Depth (H, W) [m], K and T_world_from_cam of a camera 0.6 m straight above a table, seeing the height map
+    heights_m (H, W) [m] (smoothed over blur_px pixels, as real depth is across edges) with small noise."""
+    from scipy import ndimage
+
+    H, W = heights_m.shape
+    K = np.array([[500.0, 0, W / 2], [0, 500.0, H / 2], [0, 0, 1]])
+    T_world_from_cam = np.eye(4)
+    T_world_from_cam[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    T_world_from_cam[2, 3] = 0.6
+    h = ndimage.gaussian_filter(heights_m, blur_px) if blur_px else heights_m
+    depth = 0.6 - h + np.random.default_rng(0).normal(0, 0.0005, (H, W))
+    return rgb, depth.astype(np.float32), K, T_world_from_cam
+
+
+def test_flattened_object_parts_join_their_object_and_flat_sheets_do_not() -> None:
+    """An object part whose depth lies in the table (a flattened flank) but whose colour is the object's joins the
+    object; a coloured sheet flat on the table alone is no object."""
+    from bopask.perception.tabletop import segment_tabletop
+
+    H, W = 240, 320
+    hts = np.zeros((H, W))
+    rgb = np.zeros((H, W, 3), np.uint8)
+    rgb[:] = (40, 120, 60)  # a green table
+    hts[100:150, 60:110] = 0.06  # a 6 cm box ...
+    rgb[100:150, 60:140] = (200, 180, 30)  # ... whose yellow extends 30 px over table-height depth
+    rgb[90:140, 220:280] = (200, 30, 40)  # a red sheet on the table
+    seg = segment_tabletop(*_overhead_scene(hts, rgb)).instance_mask
+    obj = np.zeros((H, W), bool)
+    obj[100:150, 60:140] = True
+    assert seg.max() == 1
+    assert (obj & (seg == 1)).sum() / (obj | (seg == 1)).sum() > 0.9
+    assert not seg[90:140, 220:280].any()
+
+
+def test_a_low_object_between_two_taller_ones_is_its_own() -> None:
+    """A low white box pressed between a red and a blue taller one (smoothed depth joins all three in one cluster):
+    it does not drain into its neighbours, each of the three is found."""
+    from bopask.perception.tabletop import segment_tabletop
+
+    H, W = 240, 320
+    hts = np.zeros((H, W))
+    rgb = np.zeros((H, W, 3), np.uint8)
+    rgb[:] = (40, 120, 60)
+    boxes = [((slice(80, 160), slice(60, 120)), 0.08, (200, 30, 40)),
+             ((slice(80, 160), slice(120, 200)), 0.03, (235, 235, 235)),
+             ((slice(80, 160), slice(200, 260)), 0.08, (30, 60, 200))]
+    for sl, hz, col in boxes:
+        hts[sl] = hz
+        rgb[sl] = col
+    seg = segment_tabletop(*_overhead_scene(hts, rgb, blur_px=3.0)).instance_mask
+    assert seg.max() == 3
+    for sl, _, _ in boxes:
+        truth = np.zeros((H, W), bool)
+        truth[sl] = True
+        assert max((truth & (seg == i)).sum() / (truth | (seg == i)).sum() for i in (1, 2, 3)) > 0.7, sl

@@ -46,6 +46,9 @@ class TabletopConfig:
     crease_deg: float = 20.0  # a colour edge splits only at a depth step or where the surface bends this much
     split_prominence_m: float = 0.02  # a touching object's top stands this far above the saddle joining it
     split_step_m: float = 0.005  # height levels of that search (finer than the prominence)
+    seed_share: float = 0.25  # a peak holds a colour piece of which it covers this share
+    band_px: int = 2  # a piece no peak reaches and thinner than twice this is an outline's band, not an object
+    parted_fraction: float = 0.4  # ... nor one with less of its border near steps or concave creases
     enclosed_fraction: float = 0.3  # a part with less of its border on the background is a detail of its neighbour
     table_colour_pct: float = 90.0  # the table's colour spread: this percentile of its pixels' ΔE to its median ...
     table_colour_factor: float = 1.5  # ... times this: a pixel farther from the table's colour is an object's
@@ -239,8 +242,12 @@ def segment_tabletop(rgb: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_worl
     small_px[cl_ids] = cfg.min_area_m2 / (np.asarray(cl_z) / f) ** 2
     part = _merge_details(part, cluster, a, b, fgf, small_px[cluster], cfg.enclosed_fraction)
     same = near & (dE <= cthr) & ~step
+    rough = np.zeros(n, bool)
+    rough[a[near & (step | crease)]] = True
+    rough[b[near & (step | crease)]] = True
+    rough = ndimage.binary_dilation(rough.reshape(H, W), iterations=cfg.band_px)
     part = _split_peaks(part.reshape(H, W), np.nan_to_num(h), small_px[cluster].reshape(H, W),
-                        same[:H * (W - 1)].reshape(H, W - 1), same[H * (W - 1):].reshape(H - 1, W), cfg)
+                        (same[:H * (W - 1)].reshape(H, W - 1), same[H * (W - 1):].reshape(H - 1, W)), rough, cfg)
     # Low or flat parts of an object (a banana's flank, a cup's inside) lie within the table's noise band but
     # not in its colour: they join the part they touch without a colour edge.
     if table.any():
@@ -277,14 +284,15 @@ def _grow_by_colour(part: np.ndarray, cand: np.ndarray, a: np.ndarray, b: np.nda
     return out
 
 
-def _split_peaks(part: np.ndarray, h: np.ndarray, min_px: np.ndarray, same_h: np.ndarray, same_v: np.ndarray,
-                 cfg: TabletopConfig) -> np.ndarray:
+def _split_peaks(part: np.ndarray, h: np.ndarray, min_px: np.ndarray, same: tuple[np.ndarray, np.ndarray],
+                 rough: np.ndarray, cfg: TabletopConfig) -> np.ndarray:
     """Parts (H, W) int (-1 background) split where they hold several height peaks (touching objects of
     one colour or without a clear edge): a coarse watershed of the height h (H, W) [m] over the table, seeded
     by the pieces of a part that stand alone above some level and rise split_prominence_m above it, each of
-    at least min_px (H, W) pixels; the pieces are split again until none holds two peaks. same_h (H, W-1) and
-    same_v (H-1, W) bool: right and down neighbours of one surface without a colour edge between them, the
-    paths along which a peak's basin grows (see `_peak_seeds`).
+    at least min_px (H, W) pixels; the pieces are split again until none holds two peaks. same ((H, W-1),
+    (H-1, W)) bool: right and down neighbours of one surface without a colour edge between them, the paths
+    along which a peak's basin grows; rough (H, W) bool: pixels near a depth step or a concave crease (see
+    `_peak_seeds`).
     """
     out = part.copy()
     nxt = int(part.max()) + 1
@@ -293,9 +301,8 @@ def _split_peaks(part: np.ndarray, h: np.ndarray, min_px: np.ndarray, same_h: np
         sl, m = todo.pop()
         hh = np.where(m, h[sl], -np.inf)
         ys, xs = sl
-        links = (same_h[ys, xs.start:xs.stop - 1], same_v[ys.start:ys.stop - 1, xs])
-        need = float(np.median(min_px[sl][m]))
-        seeds = _peak_seeds(hh, m, need, links, cfg)
+        links = (same[0][ys, xs.start:xs.stop - 1], same[1][ys.start:ys.stop - 1, xs])
+        seeds = _peak_seeds(hh, m, float(np.median(min_px[sl][m])), links, rough[sl], cfg)
         if seeds is None:
             continue
         sub = out[sl]
@@ -321,10 +328,10 @@ def _linked_components(nodes: np.ndarray, links: tuple[np.ndarray, np.ndarray]) 
 
 
 def _peak_seeds(hh: np.ndarray, m: np.ndarray, need: float, links: tuple[np.ndarray, np.ndarray],
-                cfg: TabletopConfig) -> np.ndarray | None:
+                rough: np.ndarray, cfg: TabletopConfig) -> np.ndarray | None:
     """Labels (h, w) of a part m's pixels by the peak they drain to, or None when it holds one peak.
-    hh (h, w) [m]: heights, -inf off the part; need: pixels a peak must cover above its saddle level; links:
-    the colour-continuous neighbour pairs of `_split_peaks`."""
+    hh (h, w) [m]: heights, -inf off the part; need: pixels a peak must cover above its saddle level; links,
+    rough: the colour-continuous neighbour pairs and the rough pixels of `_split_peaks`."""
     for level in np.arange(np.percentile(hh[m], 2), np.percentile(hh[m], 98), cfg.split_step_m):
         lab, k = ndimage.label(hh > level, np.ones((3, 3)))
         if k < 2:
@@ -335,6 +342,10 @@ def _peak_seeds(hh: np.ndarray, m: np.ndarray, need: float, links: tuple[np.ndar
         if len(peaks) < 2:
             continue
         seeds = np.where(np.isin(lab, peaks), lab, 0)
+        # A peak's seed keeps the colour pieces it covers a good share of: smoothed depth lifts a strip of the
+        # lower neighbour above the level, which must not take that neighbour along.
+        ccomp = _linked_components(m, links)
+        seeds = _own_pieces(seeds, ccomp, cfg.seed_share)
         # Lower pixels join a seed level by level downwards (a coarse watershed of the height), along paths
         # of one colour: a lower object between two taller ones (a lying bottle) does not drain into them.
         for lower in np.arange(level, np.min(hh[m]) - cfg.split_step_m, -cfg.split_step_m):
@@ -348,15 +359,41 @@ def _peak_seeds(hh: np.ndarray, m: np.ndarray, need: float, links: tuple[np.ndar
             comp = _linked_components(rest, links)
             cid, cnt = np.unique(comp[rest], return_counts=True)
             nxt = int(seeds.max()) + 1
+            # Its own object: object-sized, more than a thin band (an outline's depth bleed is one), and parted
+            # from its neighbours by depth steps or concave creases; else it continues the neighbour it meets
+            # smoothly the most (a label's print on its can).
             for c in cid[cnt >= need]:
-                seeds[comp == c] = nxt
-                nxt += 1
+                piece = comp == c
+                zone = m & ~piece & ndimage.binary_dilation(piece, iterations=2 * cfg.band_px)
+                if np.count_nonzero(ndimage.binary_erosion(piece, iterations=cfg.band_px)) >= need / 2 \
+                        and rough[zone].mean() >= cfg.parted_fraction:
+                    seeds[piece] = nxt
+                    nxt += 1
+                    continue
+                smooth = np.bincount(seeds[zone & ~rough], minlength=nxt)[1:]
+                if smooth.any():
+                    seeds[piece] = int(np.argmax(smooth)) + 1
             rest = m & (seeds == 0)
             if rest.any():
                 idx = ndimage.distance_transform_edt(seeds == 0, return_distances=False, return_indices=True)
                 seeds[rest] = seeds[idx[0][rest], idx[1][rest]]
         return seeds
     return None
+
+
+def _own_pieces(seeds: np.ndarray, ccomp: np.ndarray, share: float) -> np.ndarray:
+    """Seeds (h, w) int (0 = none) kept only on the colour pieces ccomp (h, w) int (-1 none) of which they
+    cover at least `share` (and each on its best-covered piece)."""
+    held = (seeds > 0) & (ccomp >= 0)
+    key, cnt = np.unique(np.stack([seeds[held], ccomp[held]], 1), axis=0, return_counts=True)
+    size = np.bincount(ccomp[ccomp >= 0])
+    frac = cnt / size[key[:, 1]]
+    best = np.zeros(int(seeds.max()) + 1)
+    np.maximum.at(best, key[:, 0], frac)
+    keep = (frac >= share) | (frac >= best[key[:, 0]])
+    ok = np.zeros((int(seeds.max()) + 1, int(ccomp.max()) + 1), bool)
+    ok[key[keep, 0], key[keep, 1]] = True
+    return np.where(held & ok[seeds, np.maximum(ccomp, 0)], seeds, 0)
 
 
 def _drain(seeds: np.ndarray, grow: np.ndarray, comp: np.ndarray) -> np.ndarray:
