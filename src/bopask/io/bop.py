@@ -377,13 +377,31 @@ class Scene:
         return [self.frame(i) for i in self.im_ids]
 
 
+@dataclass(frozen=True)
+class FrameMiss:
+    """A requested frame that yields nothing, and why."""
+
+    scene_id: int
+    sensor: str | None
+    im_id: int
+    reason: str
+
+
+@dataclass(frozen=True)
+class FrameSelection:
+    """The frames of one scene (and sensor) that a run covers, and the requested ones it lacks."""
+
+    scene_id: int
+    sensor: str | None
+    im_ids: list[int]
+    misses: list[FrameMiss]
+
+
 class BopDataset:
     """A BOP dataset root: `models/` (or `models_eval/`) and split folders of scene folders."""
 
-    def __init__(self, root: str | Path, name: str | None = None, cache_dir: str | Path | None = None) -> None:
-        """cache_dir: where the models' derived arrays persist (shared by worker processes); None: memory only."""
+    def __init__(self, root: str | Path, name: str | None = None) -> None:
         self.root = Path(root)
-        self.cache_dir = None if cache_dir is None else Path(cache_dir)
         if not self.root.is_dir():
             raise InputError("dataset root is not a folder", self.root)
         self.name = name or self.root.name
@@ -394,7 +412,7 @@ class BopDataset:
         """The object models (models/ preferred; models_eval/ when that is all there is)."""
         for sub in ("models", "models_eval"):
             if present(self.root / sub / "models_info.json"):
-                return ModelSet(self.root / sub, self.cache_dir)
+                return ModelSet(self.root / sub)
         raise InputError("no models/models_info.json", self.root / "models")
 
     @property
@@ -410,6 +428,27 @@ class BopDataset:
             if any(s.is_dir() and _SCENE_RE.match(s.name) for s in d.iterdir()):
                 out.append(d.name)
         return out
+
+    def scene_sensors(self, split: str, scene_id: int, sensors: list[str | None]) -> list[str | None]:
+        """Those of `sensors` whose camera file scene `scene_id` holds; [None] when it holds none of any sensor
+        (so reading it names the missing scene_camera.json) and no other sensor's either."""
+        d = self.root / split / f"{scene_id:06d}"
+        # present(), not is_file(): a camera "file" that is a folder must be read (and reported), not passed over.
+        found = [s for s in sensors if present(d / f"{with_sensor('scene_camera', s)}.json")]
+        if found or any(d.glob("scene_camera*.json")):
+            return found
+        return [None]
+
+    def select(self, split: str, scene_id: int, sensor: str | None = None, frames: list[int] | None = None
+               ) -> FrameSelection:
+        """The image ids of scene `scene_id` (as `sensor` saw it) among `frames` (None: all), in scene order,
+        and the requested ones it does not have. InputError when the scene cannot be read."""
+        ids = self.scene(split, scene_id, sensor).im_ids
+        if frames is None:
+            return FrameSelection(scene_id, sensor, ids, [])
+        have, wanted = set(ids), set(frames)
+        return FrameSelection(scene_id, sensor, [i for i in ids if i in wanted],
+                              [FrameMiss(scene_id, sensor, int(i), "not in the scene") for i in frames if i not in have])
 
     def sensors(self, split: str) -> list[str | None]:
         """Sensors of a split: [None] for the classic layout, else the `{sensor}` suffixes."""
