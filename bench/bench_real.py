@@ -11,7 +11,9 @@ temporary `git worktree` when git can make one).
 - world: up-vector error [deg] and camera-height error [mm] against a careful plane fit (RANSAC at 2.5 σ of
   the sensor's noise at that range on the table pixels, then least squares on its inliers, ClearGrasp on
   its opaque ground-truth depth);
-- plan: horizontal distance of the path ends to the objects' centres (GraspNet-1Billion's 6D poses).
+- plan: horizontal distance of the path ends to the objects' centres (GraspNet-1Billion's 6D poses);
+- segment: mask-free segmentation run with mask.png hidden: instances of mask.png found with mask IoU ≥ 0.5
+  (best-overlapping segment), and the CPU seconds of one segmentation (plane fit included).
 
 Truths never use the code under test, except the world frame that turns the GT centres horizontal and the
 2 cm band that picks the table pixels for the careful fit (the fit itself is independent).
@@ -24,6 +26,8 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +36,7 @@ from scipy.spatial import cKDTree
 from tests.helpers_real import (
     MAX_OPENING_M,
     angle_deg,
+    best_iou,
     careful_table_fit,
     contact_ok,
     core_mask,
@@ -59,12 +64,18 @@ def measure(root: Path = REAL) -> dict:
     from bopask.perception.cloud import estimate_normals
     from bopask.world.capture import capture_layout
 
+    try:
+        from bopask.world.unmasked import segment_capture
+    except ImportError:  # the code before issue 14 had no mask-free segmentation
+        segment_capture = None
+
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     acc: dict[str, dict[str, list]] = {}
     tmp = Path(tempfile.mkdtemp(prefix="bench_real_"))
     for source, folder in frames(root):
         a = acc.setdefault(source, {k: [] for k in ("up_deg", "height_mm", "graspable", "grasped", "contacts",
-                                                     "ext_err_m", "plan_m", "transparent", "errors")})
+                                                     "ext_err_m", "plan_m", "transparent", "errors",
+                                                     "seg_iou", "seg_cpu_s")})
         cap = load_capture(folder)
         opaque = folder / "depth_opaque.npy"
         truth_depth = np.load(opaque).astype(np.float32) if opaque.is_file() else cap.depth_m
@@ -91,6 +102,11 @@ def measure(root: Path = REAL) -> dict:
         a["up_deg"].append(angle_deg(n_t, up_est))
         a["height_mm"].append(1e3 * abs(d_t - h_est))
         inst = masked_instances(cap)
+        if inst and segment_capture is not None:
+            t0 = time.process_time()
+            seg = segment_capture(replace(cap, instance_mask=None)).instance_mask
+            a["seg_cpu_s"].append(time.process_time() - t0)
+            a["seg_iou"] += [best_iou(m, seg) for _, m in inst]
         if inst:
             res = grasps(GraspsConfig(folder, top=5))
             by_id = {o["id"]: o for o in res["objects"]}
@@ -155,7 +171,11 @@ def summary(acc: dict) -> dict[str, dict[str, str]]:
              if a["ext_err_m"] else "-",
              "plan end [cm] max/med": f"{100 * max(a['plan_m']):.1f} / {100 * np.median(a['plan_m']):.1f}"
              if a["plan_m"] else "-",
-             "transparent flagged": f"{sum(a['transparent'])}/{len(a['transparent'])}" if a["transparent"] else "-"}
+             "transparent flagged": f"{sum(a['transparent'])}/{len(a['transparent'])}" if a["transparent"] else "-",
+             "mask-free IoU>=0.5": f"{sum(np.asarray(a.get('seg_iou', [])) >= 0.5)}/{len(a['seg_iou'])}"
+             if a.get("seg_iou") else "-",
+             "segment CPU [s] max/med": f"{max(a['seg_cpu_s']):.1f} / {np.median(a['seg_cpu_s']):.1f}"
+             if a.get("seg_cpu_s") else "-"}
         if a["errors"]:
             r["errors"] = "; ".join(a["errors"])
         out[s] = r

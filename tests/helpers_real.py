@@ -137,6 +137,13 @@ def contact_ok(c_cam: np.ndarray, axis: np.ndarray, core_pts: np.ndarray, core_n
     return bool(above and behind)
 
 
+def best_iou(truth: np.ndarray, seg: np.ndarray) -> float:
+    """Mask IoU of a true instance truth (H, W) bool with the segment of seg (H, W) int ids (0 = background)
+    that overlaps it best (0 when none does)."""
+    ids = [i for i in np.unique(seg[truth]) if i != 0]
+    return max(((truth & (seg == i)).sum() / (truth | (seg == i)).sum() for i in ids), default=0.0)
+
+
 def masked_instances(cap) -> list[tuple[int, np.ndarray]]:
     from bopask.perception.masks import instance_masks
 

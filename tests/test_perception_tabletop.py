@@ -16,6 +16,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from helpers_real import best_iou
+
 MASKED = ["sixdof_graspnet_demo", "gqcnn_primesense", "graspnet1b_kinect"]
 
 
@@ -32,11 +34,6 @@ def _hidden(src: Path, dst: Path) -> Path:
     return dst
 
 
-def _best_iou(truth: np.ndarray, seg: np.ndarray) -> float:
-    ids = [i for i in np.unique(seg) if i != 0]
-    return max(((truth & (seg == i)).sum() / (truth | (seg == i)).sum() for i in ids), default=0.0)
-
-
 @pytest.fixture(scope="module")
 def ious(real_root: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, list[float]]:
     """IoU of every mask.png instance with its best segment, per source, segmented with mask.png hidden."""
@@ -51,7 +48,7 @@ def ious(real_root: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str,
             cap = load_capture(_hidden(cap_dir, tmp / source / cap_dir.name))
             assert cap.instance_mask is None
             seg = segment_capture(cap).instance_mask
-            out.setdefault(source, []).extend(_best_iou(truth == i, seg) for i in np.unique(truth) if i != 0)
+            out.setdefault(source, []).extend(best_iou(truth == i, seg) for i in np.unique(truth) if i != 0)
     return out
 
 
