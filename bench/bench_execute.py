@@ -38,9 +38,9 @@ def _line(name: str, res: dict, secs: float, trials: int) -> str:
 
 
 def _dataset(name: str, root: Path, tmp: Path, frames: tuple[int, ...] | None = None) -> None:
-    from bopask.commands.simulate import SimulateGraspsConfig, simulate_grasps
     from bopask.qa.config import GenerateConfig
     from bopask.qa.generate import generate
+    from bopask.sim.run import SimulateGraspsConfig, simulate_grasps
     from bopask.sim.verify import verify_dataset
 
     out = tmp / name

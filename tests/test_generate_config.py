@@ -19,7 +19,7 @@ from helpers_cli import BOPASK
 
 # Values for the fields whose default a generic change cannot alter validly (None, Literal, a nested config).
 _OTHER = {"scenes": (0,), "frames": (0,), "sensors": ("cam1",), "coords": "normalized", "dataset_name": "x",
-          "descriptions": Path("d.json"), "types": ("pose",), "relations": RelationConfig(lateral_margin_m=0.05),
+          "descriptions": Path(__file__), "types": ("pose",), "relations": RelationConfig(lateral_margin_m=0.05),
           "llm_url": "http://x/v1"}
 
 

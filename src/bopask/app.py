@@ -88,9 +88,11 @@ def _cli_fields(config_type: type) -> list[tuple[str, dataclasses.Field, Any]]:
     hints = typing.get_type_hints(config_type)
     out: list[tuple[str, dataclasses.Field, Any]] = []
     for f in dataclasses.fields(config_type):
+        if "help" not in f.metadata:  # fields without help are set from Python only
+            continue
         if dataclasses.is_dataclass(hints[f.name]):
             out += _cli_fields(hints[f.name])
-        elif "help" in f.metadata:  # fields without help are set from Python only
+        else:
             out.append((f.name, f, hints[f.name]))
     return out
 
@@ -101,7 +103,7 @@ def _parameter(name: str, f: dataclasses.Field, annotation: Any) -> inspect.Para
     if meta.get("argument"):
         default = typer.Argument(..., help=meta["help"])
     else:
-        value = ... if f.default is dataclasses.MISSING else f.default
+        value = ... if f.default is dataclasses.MISSING or meta.get("required") else f.default
         if typing.get_origin(annotation) is typing.Literal:  # the config checks the choice and says what is wrong
             annotation = str
         if meta.get("parse"):  # typed as text; None: the field's default
@@ -120,7 +122,7 @@ def _build(config_type: type, values: dict[str, Any]) -> Any:
     hints = typing.get_type_hints(config_type)
     kw: dict[str, Any] = {}
     for f in dataclasses.fields(config_type):
-        if dataclasses.is_dataclass(hints[f.name]):
+        if "help" in f.metadata and dataclasses.is_dataclass(hints[f.name]):
             kw[f.name] = _build(hints[f.name], values)
         elif f.name in values:
             parse = f.metadata.get("parse")
@@ -146,8 +148,8 @@ def config_command(cli: typer.Typer, name: str, config_type: type, run: Callable
     """Register `bopask NAME`, its parameters the fields of `config_type` (declared once there, with
     their help), then those of `display` (options of what is printed only) and `--json` (`json_help`;
     None: no `--json`): it builds the config (which validates itself), runs `run(config)`, prints the
-    result as one JSON object or through `show(result)` (`show(result, display_options)` with a
-    `display`), and exits with `status(result)` (default 0)."""
+    result as one JSON object or through `show(result, config)` (`show(result, config, display_options)`
+    with a `display`), and exits with `status(result)` (default 0)."""
     shown = _cli_fields(display) if display is not None else []
     names = [n for n, _, _ in _cli_fields(config_type) + shown]
     assert len(names) == len(set(names)) and "json" not in names, f"{name}: a parameter declared twice in {names}"
@@ -160,11 +162,12 @@ def config_command(cli: typer.Typer, name: str, config_type: type, run: Callable
     def command(**values: Any) -> None:
         as_json = values.pop("json", False)
         options = None if display is None else _build(display, values)
-        res = run(_build(config_type, values))
+        cfg = _build(config_type, values)
+        res = run(cfg)
         if as_json:
             emit_json(res)
         else:
-            show(res) if display is None else show(res, options)
+            show(res, cfg) if display is None else show(res, cfg, options)
         code = status(res) if status is not None else 0
         if code:
             raise typer.Exit(code)

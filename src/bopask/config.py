@@ -17,21 +17,24 @@ from dataclasses import MISSING, field
 from typing import Any
 
 
-def argument(help: str) -> Any:
-    """A required positional parameter (shown as its name in capitals: `QA`, `ROOT`)."""
-    return field(metadata={"help": help, "argument": True})
+def argument(help: str, default: Any = MISSING) -> Any:
+    """A positional parameter (shown as its name in capitals: `QA`, `ROOT`), required on the command line;
+    `default` serves Python callers only."""
+    kw: dict[str, Any] = {} if default is MISSING else {"default": default}
+    return field(**kw, metadata={"help": help, "argument": True})
 
 
 def option(default: Any = MISSING, help: str = "", *, flag: str | None = None, envvar: str | None = None,
-           parse: Callable[[str], Any] | None = None, scale: float | None = None) -> Any:
+           parse: Callable[[str], Any] | None = None, scale: float | None = None, required: bool = False) -> Any:
     """An option `--name` (or `flag`); no default makes it required. `parse` turns the text typed on the
     command line into the field's value (e.g. "pose,grasp" → ("pose", "grasp")); the option is then text.
-    `scale`: the field holds the typed number times this (`--noise-mm` → `depth_noise_m`: 1e-3)."""
+    `scale`: the field holds the typed number times this (`--noise-mm` → `depth_noise_m`: 1e-3).
+    `required`: the command line must give it, though Python callers have the default."""
     assert help, "every option has help text"
     negate = default is True and flag is not None and flag.startswith("--no-")
     kw: dict[str, Any] = {} if default is MISSING else {"default": default}
     return field(**kw, metadata={"help": help, "flag": flag, "envvar": envvar, "parse": parse, "negate": negate,
-                                         "scale": scale})
+                                         "scale": scale, "required": required})
 
 
 def comma_list(text: str) -> tuple[str, ...]:

@@ -10,7 +10,7 @@ from bopask.app import app, config_command
 from bopask.predict.baseline import BaselineConfig, baseline
 
 
-def _show(res: dict[str, Any]) -> None:
+def _show(res: dict[str, Any], _cfg: object) -> None:
     typer.echo(f"wrote {res['predictions']} {res['config']['kind']} predictions to {res['out']}")
 
 

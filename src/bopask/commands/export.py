@@ -9,7 +9,7 @@ from bopask.app import app, config_command
 from bopask.export.export import ExportConfig, export
 
 
-def _show(info: dict[str, Any]) -> None:
+def _show(info: dict[str, Any], _cfg: object) -> None:
     sys.stderr.write(f"wrote {info['format']} ({info['coords']}, {info['style']}) to {info['dest']}: "
                      + ", ".join(f"{k} {n}" for k, n in info["counts"].items()) + "\n")
     for name, path in info["files"].items():

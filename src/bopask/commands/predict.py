@@ -10,7 +10,7 @@ from bopask.app import app, config_command
 from bopask.predict.runner import PredictConfig, predict
 
 
-def _show(res: dict[str, Any]) -> None:
+def _show(res: dict[str, Any], _cfg: object) -> None:
     typer.echo(f"{res['answered']} answered, {res['already_answered']} already answered, "
                f"{res['failed']} failed → {res['out']}")
     for e in res["errors"]:

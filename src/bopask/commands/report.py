@@ -18,7 +18,7 @@ def _run(cfg: ReportConfig) -> dict[str, Any]:
     return {"report": str(index), "thumbnails": len(list(index.parent.glob("img/*.png")))}
 
 
-def _show(res: dict[str, Any]) -> None:
+def _show(res: dict[str, Any], _cfg: object) -> None:
     typer.echo(f"report: {Path(res['report'])}")
 
 

@@ -17,7 +17,7 @@ def _run(cfg: ScoreConfig) -> dict[str, Any]:
     return res
 
 
-def _show(res: dict[str, Any], display: ScoreDisplay) -> None:
+def _show(res: dict[str, Any], _cfg: ScoreConfig, display: ScoreDisplay) -> None:
     print_table(res, published=display.published)
 
 

@@ -17,7 +17,7 @@ def _run(cfg: SynthConfig) -> dict[str, Any]:
             "objects": cfg.objects, "seed": cfg.seed}
 
 
-def _show(res: dict[str, Any]) -> None:
+def _show(res: dict[str, Any], _cfg: object) -> None:
     typer.echo(f"wrote {res['scenes']} scenes x {res['frames']} frames x {res['objects']} objects to {res['root']}")
 
 

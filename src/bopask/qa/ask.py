@@ -4,7 +4,6 @@ from mask.png or else segmented above the table, named from labels.json or else 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -13,20 +12,11 @@ from PIL import Image
 from bopask.answers.formats import QA_TYPES
 from bopask.io.atomic import atomic_write_bytes, atomic_write_text
 from bopask.io.images import HIGH_BIT_MODES, png_bytes
-from bopask.qa.config import GenerateConfig
+from bopask.qa.config import AskConfig, GenerateConfig
 from bopask.qa.records import layout_records
 
 if TYPE_CHECKING:
     from bopask.io.capture import Capture
-
-
-@dataclass(frozen=True)
-class AskConfig:
-    """What `ask` reads (a capture folder), where it writes (None: nowhere) and the question options."""
-
-    capture: Path
-    out: Path | None = None  # write OUT/qa/*.jsonl, the image and a manifest; None: only return records
-    qa: GenerateConfig = GenerateConfig(dataset_name="capture")
 
 
 def ask(cfg: AskConfig) -> list[dict]:
@@ -35,9 +25,9 @@ def ask(cfg: AskConfig) -> list[dict]:
     from bopask.world.capture import capture_layout
 
     cap = load_capture(cfg.capture)
-    layout = capture_layout(cap, cfg.qa.seed)  # without mask.png, on the segmented objects
+    qa = cfg.question_config()
+    layout = capture_layout(cap, qa.seed)  # without mask.png, on the segmented objects
     layout.meta |= {"capture_name": cap.path.resolve().name}
-    qa = replace(cfg.qa, dataset_name=cfg.qa.dataset_name or "capture")
     recs = layout_records(None, layout, qa)
     if cfg.out is not None:
         _write_out(Path(cfg.out), cap, recs, qa, layout.meta)
