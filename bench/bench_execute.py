@@ -40,7 +40,8 @@ def _line(name: str, res: dict, secs: float, trials: int) -> str:
 def _dataset(name: str, root: Path, tmp: Path, frames: tuple[int, ...] | None = None) -> None:
     from bopask.qa.config import GenerateConfig
     from bopask.qa.generate import generate
-    from bopask.sim.run import SimulateGraspsConfig, simulate_grasps
+    from bopask.sim.run import simulate_grasps
+    from bopask.sim.run_config import SimulateGraspsConfig
     from bopask.sim.verify import verify_dataset
 
     out = tmp / name

@@ -109,7 +109,8 @@ def test_ground_truth_paths_lift_back_to_the_planned_paths(oracle_dataset) -> No
 
 
 def test_lifted_ground_truth_executes(oracle_dataset) -> None:
-    from bopask.sim.run import SimulatePredictionsConfig, simulate_predictions
+    from bopask.sim.run import simulate_predictions
+    from bopask.sim.run_config import SimulatePredictionsConfig
 
     out, preds, records = oracle_dataset
     per = out / "per_sample.jsonl"

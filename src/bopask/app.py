@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import inspect
 import json
 import math
@@ -142,12 +143,19 @@ def cli_fields(config_type: type) -> list[str]:
     return [name for name, _, _ in _cli_fields(config_type)]
 
 
-def config_command(cli: typer.Typer, name: str, config_type: type, run: Callable[[Any], Any],
+def _function(path: str) -> Callable[[Any], Any]:
+    """The function named 'package.module:function', imported on first use (MuJoCo, Open3D: not for --help)."""
+    module, _, attr = path.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def config_command(cli: typer.Typer, name: str, config_type: type, run: Callable[[Any], Any] | str,
                    show: Callable[..., None], help: str, status: Callable[[Any], int] | None = None,
                    display: type | None = None, json_help: str | None = "print one JSON object") -> None:
     """Register `bopask NAME`, its parameters the fields of `config_type` (declared once there, with
     their help), then those of `display` (options of what is printed only) and `--json` (`json_help`;
-    None: no `--json`): it builds the config (which validates itself), runs `run(config)`, prints the
+    None: no `--json`): it builds the config (which validates itself), runs `run(config)` (`run` a function
+    or the 'module:function' to import when the command runs, as heavy modules are), prints the
     result as one JSON object or through `show(result, config)` (`show(result, config, display_options)`
     with a `display`), and exits with `status(result)` (default 0)."""
     shown = _cli_fields(display) if display is not None else []
@@ -163,7 +171,7 @@ def config_command(cli: typer.Typer, name: str, config_type: type, run: Callable
         as_json = values.pop("json", False)
         options = None if display is None else _build(display, values)
         cfg = _build(config_type, values)
-        res = run(cfg)
+        res = (_function(run) if isinstance(run, str) else run)(cfg)
         if as_json:
             emit_json(res)
         else:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from bopask.app import app, config_command
-from bopask.sim.run import VerifiedGenerateConfig, generate_verified
+from bopask.sim.run_config import VerifiedGenerateConfig
 
 
 def _show(m: dict[str, Any], cfg: VerifiedGenerateConfig) -> None:
@@ -27,6 +27,6 @@ def _show(m: dict[str, Any], cfg: VerifiedGenerateConfig) -> None:
                   + ", ".join(str(o["obj_id"]) for o in m["skipped"]["objects"]) + " (see manifest.json)")
 
 
-config_command(app, "generate", VerifiedGenerateConfig, generate_verified, _show,
+config_command(app, "generate", VerifiedGenerateConfig, "bopask.sim.run:generate_verified", _show,
                json_help="print the manifest as one JSON object",
                help="Write pose, grasp, trajectory, rearrangement, spatial and depth questions for a BOP dataset.")

@@ -7,14 +7,7 @@ from typing import Any
 import typer
 
 from bopask.app import app, config_command
-from bopask.sim.run import (
-    SimulateGraspsConfig,
-    SimulatePredictionsConfig,
-    SimulateShoppingConfig,
-    simulate_grasps,
-    simulate_predictions,
-    simulate_shopping,
-)
+from bopask.sim.run_config import SimulateGraspsConfig, SimulatePredictionsConfig, SimulateShoppingConfig
 
 simulate_app = typer.Typer(help="Execute grasps, pick-and-place paths and model answers in MuJoCo physics.",
                            no_args_is_help=True)
@@ -45,9 +38,9 @@ def _show_shopping(res: dict[str, Any], _cfg: object) -> None:
                f"success {res['success_rate']:.1%}")
 
 
-config_command(simulate_app, "grasps", SimulateGraspsConfig, simulate_grasps, _show_grasps,
+config_command(simulate_app, "grasps", SimulateGraspsConfig, "bopask.sim.run:simulate_grasps", _show_grasps,
                help="Try the planner's grasps on every object in MuJoCo: top-1, top-5 and a random antipodal baseline.")
-config_command(simulate_app, "predictions", SimulatePredictionsConfig, simulate_predictions, _show_predictions,
+config_command(simulate_app, "predictions", SimulatePredictionsConfig, "bopask.sim.run:simulate_predictions", _show_predictions,
                help="Lift a model's grasp and trajectory answers to 3D and execute them in MuJoCo.")
-config_command(simulate_app, "shopping", SimulateShoppingConfig, simulate_shopping, _show_shopping,
+config_command(simulate_app, "shopping", SimulateShoppingConfig, "bopask.sim.run:simulate_shopping", _show_shopping,
                help="The shopping robot: grocery items from shelves into a basket, then to a goal area, in MuJoCo.")
