@@ -51,12 +51,12 @@ BEFORE = "86fbe5c"
 
 def measure(root: Path = REAL) -> dict:
     """Figures per source (dict of dicts, JSON-able) of the code on the path (see the module docstring)."""
-    from bopask.commands.grasps import GraspsConfig, grasps
-    from bopask.commands.plan import PlanCommandConfig, plan_command
     from bopask.errors import BopaskError
     from bopask.geometry import backproject, invert_T, transform_points
+    from bopask.grasp.run import GraspsConfig, grasps
     from bopask.io.capture import load_capture
     from bopask.perception.cloud import estimate_normals
+    from bopask.plan.run import PlanCommandConfig, plan_command
     from bopask.world.capture import capture_layout
 
     os.environ.setdefault("OMP_NUM_THREADS", "1")

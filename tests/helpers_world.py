@@ -212,11 +212,11 @@ def render_capture(case: Case, out: Path, with_mask: bool) -> tuple[np.ndarray, 
 
 def evaluate(case: Case, folder: Path, with_mask: bool) -> dict:
     """Run `world` on the case's capture folder: errors against the truth and the runtime."""
-    from bopask.commands.world import WorldConfig, world
+    from bopask.world.run import WorldConfig, world
 
     T_wc, facts = render_capture(case, folder, with_mask)
     t0, c0 = time.perf_counter(), time.process_time()
-    js = world(WorldConfig(folder, json=True))
+    js = world(WorldConfig(folder))
     dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     n = np.asarray(js["table_normal_cam"])
     up = np.degrees(np.arccos(np.clip(n @ T_wc[2, :3], -1, 1)))

@@ -169,7 +169,7 @@ ACCEPTED: dict[str, Callable[[Path], None]] = {
 
 @pytest.fixture(scope="module")
 def base_world(base_capture: Path) -> list:
-    from bopask.commands.world import WorldConfig, world
+    from bopask.world.run import WorldConfig, world
 
     return world(WorldConfig(base_capture))["T_world_from_cam"]
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from bopask.commands.demo import DemoConfig, demo
+from bopask.viz.demo import DemoConfig, demo
 
 pytestmark = pytest.mark.slow
 
@@ -24,7 +24,7 @@ def test_demo_writes_dataset_predictions_and_report(tmp_path: Path) -> None:
 
 
 def test_demo_ends_with_next_steps(tmp_path: Path) -> None:
-    from bopask.commands.demo import next_steps
+    from bopask.viz.demo import next_steps
 
     paths = demo(DemoConfig(out=tmp_path / "demo"))
     steps = next_steps(paths)

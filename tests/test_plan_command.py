@@ -9,10 +9,10 @@ import sys
 import numpy as np
 import pytest
 
-from bopask.commands.plan import PlanCommandConfig, plan_command
 from bopask.errors import InputError
 from bopask.geometry import invert_T, project, transform_points
 from bopask.io.bop import BopDataset
+from bopask.plan.run import PlanCommandConfig, plan_command
 
 
 def _frame(root):

@@ -52,7 +52,7 @@ def test_transparent_objects_have_unreliable_depth(real_root, tmp_path):
 def test_grasps_flag_transparent_objects(real_root, tmp_path):
     """`grasps` on ClearGrasp's transparent objects: each is flagged, with its depth coverage and a reason,
     and given no grasp."""
-    from bopask.commands.grasps import GraspsConfig, grasps
+    from bopask.grasp.run import GraspsConfig, grasps
     from helpers_real import transparent_capture
 
     res = grasps(GraspsConfig(transparent_capture(real_root / "cleargrasp_real_d435" / "000000123", tmp_path)))

@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from bopask.commands.grasps import GraspsConfig, grasps
 from bopask.geometry import backproject, transform_points
+from bopask.grasp.run import GraspsConfig, grasps
 from bopask.io.capture import load_capture
 from bopask.perception.cloud import estimate_normals
 from bopask.world.capture import capture_world

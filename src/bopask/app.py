@@ -182,4 +182,5 @@ def config_command(cli: typer.Typer, name: str, config_type: type, run: Callable
 
     command.__signature__ = inspect.Signature(params)  # type: ignore[attr-defined]
     command.__doc__ = help
+    command.configs = (config_type, display)  # type: ignore[attr-defined]  # where its options are declared
     cli.command(name)(command)

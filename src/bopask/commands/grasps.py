@@ -2,84 +2,17 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from pathlib import Path
+from typing import Any
 
-import numpy as np
-import typer
-
-from bopask.app import app, emit_json
-from bopask.errors import InputError
+from bopask.app import app, config_command
+from bopask.grasp.run import GraspsConfig, grasps
 
 
-@dataclass(frozen=True)
-class GraspsConfig:
-    """What `bopask grasps` computes: the capture folder, one object (instance id) or all, grasps per object."""
-
-    capture: Path
-    object: int | None = None
-    top: int = 5
-    seed: int = 0
-    json: bool = False
-
-
-def grasps(cfg: GraspsConfig) -> dict:
-    """SPEC's `grasps` object: the gripper, and per object its best grasps (best first) in the camera
-    frame with their contacts and the 5 projected keypoints [px]; per object also `depth_coverage` (share
-    of its mask with valid depth), `flagged` (its depth is unreliable: no grasps are made up) and, when it
-    has no grasp, the `reason`."""
-    from bopask.geometry import transform_points
-    from bopask.grasp.api import GraspConfig, no_grasp_reason, object_grasps, unreliable_depth
-    from bopask.grasp.gripper import FRANKA_HAND, keypoints_2d
-    from bopask.io.capture import load_capture
-    from bopask.world.capture import capture_layout
-
-    if cfg.top < 1:
-        raise InputError(f"--top must be at least 1, got {cfg.top}")
-    cap = load_capture(cfg.capture)
-    layout = capture_layout(cap, seed=cfg.seed)  # without mask.png, on the segmented objects
-    ids = [o.obj_id for o in layout.objects]
-    source = "mask.png" if layout.meta["mask_source"] == "file" else "the segmented mask (no mask.png)"
-    if cfg.object is not None and cfg.object not in ids:
-        why = "too few valid depth pixels" if cfg.object in layout.meta["objects_without_depth"] else f"not in {source}"
-        raise InputError(f"no object {cfg.object} with depth in {source} ({why}; have {ids})", cfg.capture / "mask.png")
-    view = layout.views[0]
-    T_cam_from_world = view.T_cam_from_world
-    gcfg = GraspConfig(top_k=cfg.top, seed=cfg.seed)
-    out = []
-    for i, obj in enumerate(layout.objects):
-        if cfg.object is not None and obj.obj_id != cfg.object:
-            continue
-        rows = []
-        for g in object_grasps(layout, i, FRANKA_HAND, gcfg):
-            T_cam_from_grasp = T_cam_from_world @ g.T_world_from_grasp
-            rows.append({"T_cam_from_grasp": T_cam_from_grasp.tolist(), "width_m": g.width_m, "score": g.score,
-                         "contacts_cam": transform_points(T_cam_from_world, g.contacts_world).tolist(),
-                         "points_2d": keypoints_2d(T_cam_from_grasp, g.width_m, view.K, FRANKA_HAND)})
-        depth = layout.meta.get("object_depth", {}).get(obj.obj_id, {})
-        row = {"id": obj.obj_id, "grasps": rows, "depth_coverage": depth.get("depth_coverage"),
-               "flagged": unreliable_depth(layout, i) is not None}
-        out.append(row | ({} if rows else {"reason": no_grasp_reason(layout, i, FRANKA_HAND, gcfg)}))
-    return {"gripper": FRANKA_HAND.spec_json(), "objects": out,
-            "T_world_from_cam": np.asarray(view.T_world_from_cam).tolist(),
-            "objects_without_depth": layout.meta["objects_without_depth"], "mask_source": layout.meta["mask_source"]}
-
-
-@app.command("grasps")
-def grasps_command(capture: Path = typer.Argument(..., help="capture folder (camera.json, rgb, depth[, mask.png])"),
-                   object: int | None = typer.Option(None, "--object", help="instance id in mask.png, or of `bopask segment` without one (default: all)"),
-                   top: int = typer.Option(5, "--top", help="grasps per object"),
-                   seed: int = typer.Option(0, "--seed", help="sampling seed"),
-                   json: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
-    """Antipodal, force-closure, collision-free grasps for the objects of a capture (camera frame)."""
-    res = grasps(GraspsConfig(capture, object, top, seed, json))
-    if json:
-        emit_json(res)
-        return
+def _show(res: dict[str, Any], cfg: GraspsConfig) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    t = Table(title=f"grasps of {capture}")
+    t = Table(title=f"grasps of {cfg.capture}")
     for c in ("object", "grasps", "best score", "best width [mm]", "best centre (u, v)"):
         t.add_column(c)
     for o in res["objects"]:
@@ -88,3 +21,7 @@ def grasps_command(capture: Path = typer.Argument(..., help="capture folder (cam
                   f"{1e3 * g['width_m']:.1f}" if g else "-",
                   "({:.0f}, {:.0f})".format(*g["points_2d"]["center"]) if g else "-")
     Console().print(t)
+
+
+config_command(app, "grasps", GraspsConfig, grasps, _show,
+               help="Antipodal, force-closure, collision-free grasps for the objects of a capture (camera frame).")

@@ -6,136 +6,30 @@ Two inputs: a capture folder (objects are the mask's instance ids), or a BOP fra
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any
 
 import typer
 
-from bopask.app import app, emit_json
-from bopask.errors import InputError
-
-if TYPE_CHECKING:  # keep `bopask --help` fast: the planner pulls numpy, scipy and trimesh
-    from bopask.plan.api import Backend
-    from bopask.scene import Layout, View
+from bopask.app import app, config_command
+from bopask.plan.run import PlanCommandConfig
 
 
-@dataclass(frozen=True)
-class PlanCommandConfig:
-    """What `bopask plan` plans: the objects to carry and to reach, in a capture or a BOP frame; clearance_m [m]."""
+def _run(cfg: PlanCommandConfig) -> dict[str, Any]:
+    from bopask.plan.run import plan_command
 
-    target: Path  # capture folder or BOP root
-    from_id: int | None = None  # capture: instance id; BOP: obj_id
-    to_id: int | None = None
-    from_gt: int | None = None  # BOP: gt index in the frame's scene_gt
-    to_gt: int | None = None
-    split: str | None = None
-    scene: int | None = None
-    frame: int | None = None
-    backend: Backend = "rrt"
-    seed: int = 0
-    clearance_m: float = 0.02
-    use_given_world: bool = True  # BOP: cam_R_w2c/cam_t_w2c where given (as generate), else estimated
+    return plan_command(cfg) | {"config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()}}
 
 
-def _bop_layout(cfg: PlanCommandConfig) -> tuple[Layout, View]:
-    """The layout of a BOP frame as `generate` builds it (world frame given, from depth, or from the
-    models), and the frame's view in it."""
-    from bopask.io.bop import BopDataset
-    from bopask.world.layouts import LayoutConfig
-    from bopask.world.resolve import FrameRef, resolve_frame
-
-    if cfg.split is None or cfg.scene is None or cfg.frame is None:
-        raise InputError("a BOP root needs --split, --scene and --frame", cfg.target)
-    lcfg = LayoutConfig(use_given_world=cfg.use_given_world)  # cfg.seed is the planner's, not RANSAC's
-    return resolve_frame(BopDataset(cfg.target), FrameRef(cfg.split, cfg.scene, cfg.frame), lcfg)
-
-
-def _capture_layout(cfg: PlanCommandConfig) -> tuple[Layout, View]:
-    from bopask.world.resolve import resolve_capture
-
-    lay = resolve_capture(cfg.target)
-    return lay, lay.views[0]
-
-
-def _object_index(layout: Layout, view: View, obj_id: int | None, gt_idx: int | None, flag: str, path: Path) -> int:
-    """Index into layout.objects of the object the view shows named by id (unique) or by its gt index
-    in the view's frame."""
-    shown = sorted(view.gt_idx_of, key=lambda k: view.gt_idx_of[k])
-    have = [(layout.objects[k].obj_id, view.gt_idx_of[k]) for k in shown]
-    if gt_idx is not None:
-        hits = [k for k in shown if view.gt_idx_of[k] == gt_idx]
-    elif obj_id is not None:
-        hits = [k for k in shown if layout.objects[k].obj_id == obj_id]
-    else:
-        raise InputError(f"--{flag} or --{flag}-gt is required; objects (id, gt index): {have}", path)
-    if not hits:
-        raise InputError(f"no object with {'gt index' if gt_idx is not None else 'id'} "
-                         f"{gt_idx if gt_idx is not None else obj_id}; objects (id, gt index): {have}", path)
-    if len(hits) > 1:
-        raise InputError(f"id {obj_id} names {len(hits)} objects; pick one with --{flag}-gt among "
-                         f"{[view.gt_idx_of[k] for k in hits]}", path)
-    return hits[0]
-
-
-def plan_command(cfg: PlanCommandConfig) -> dict:
-    """SPEC's plan result: T_world_from_cam, path_world, path_cam, path_2d (reference view), plus details."""
-    import numpy as np
-
-    from bopask.io.capture import is_capture_folder
-    from bopask.plan.api import PlanConfig, plan_path
-    from bopask.plan.project import project_path
-
-    if not cfg.target.exists():
-        raise InputError("does not exist", cfg.target)
-    layout, view = _capture_layout(cfg) if is_capture_folder(cfg.target) else _bop_layout(cfg)
-    no_depth = [i for i in (cfg.from_id, cfg.to_id) if i in layout.meta.get("objects_without_depth", [])]
-    if no_depth:  # in mask.png but dropped by capture_layout: say why rather than "no object"
-        raise InputError(f"object {no_depth[0]} of mask.png has too few valid depth pixels to be used",
-                         layout.meta.get("depth_path", cfg.target))
-    if len(layout.objects) < 2:
-        raise InputError(f"needs at least two objects, found {len(layout.objects)}", cfg.target)
-    i = _object_index(layout, view, cfg.from_id, cfg.from_gt, "from", cfg.target)
-    j = _object_index(layout, view, cfg.to_id, cfg.to_gt, "to", cfg.target)
-    if i == j:
-        raise InputError("--from and --to name the same object", cfg.target)
-    path = plan_path(layout, i, j, PlanConfig(clearance_m=cfg.clearance_m, backend=cfg.backend), cfg.seed)
-    out: dict = {"T_world_from_cam": np.asarray(view.T_world_from_cam).tolist()}
-    if path is None:
-        return out | {"path_world": [], "path_cam": [], "path_2d": [], "found": False}
-    path_cam, path_2d = project_path(view, path)
-    return out | {"path_world": path.tolist(), "path_cam": path_cam.tolist(), "path_2d": path_2d.tolist(),
-                  "found": True,
-                  "from": {"id": layout.objects[i].obj_id, "gt_idx": view.gt_idx_of[i]},
-                  "to": {"id": layout.objects[j].obj_id, "gt_idx": view.gt_idx_of[j]},
-                  "length_m": float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()),
-                  "world_source": layout.world_source, "backend": cfg.backend, "seed": cfg.seed}
-
-
-@app.command()
-def plan(target: Path = typer.Argument(..., help="capture folder, or BOP dataset root (with --split/--scene/--frame)"),
-         from_id: int | None = typer.Option(None, "--from", help="object to move: instance id (capture) or obj_id (BOP)"),
-         to_id: int | None = typer.Option(None, "--to", help="target object: instance id (capture) or obj_id (BOP)"),
-         from_gt: int | None = typer.Option(None, "--from-gt", help="BOP: object to move by gt index"),
-         to_gt: int | None = typer.Option(None, "--to-gt", help="BOP: target object by gt index"),
-         split: str | None = typer.Option(None, "--split", help="BOP: split folder, e.g. test"),
-         scene: int | None = typer.Option(None, "--scene", help="BOP: scene id"),
-         frame: int | None = typer.Option(None, "--frame", help="BOP: image id"),
-         backend: str = typer.Option("rrt", "--backend", help="rrt | ompl-rrt | ompl-rrtconnect"),
-         seed: int = typer.Option(0, "--seed", help="seed of the planner's sampling"),
-         clearance_m: float = typer.Option(0.02, "--clearance", help="distance kept from obstacles [m]"),
-         json: bool = typer.Option(False, "--json", help="print one JSON object")) -> None:
-    """Plan a collision-free path from above one object to above another; world, camera and pixel points."""
-    if backend not in ("rrt", "ompl-rrt", "ompl-rrtconnect"):
-        raise InputError(f"unknown backend {backend!r}; choose rrt, ompl-rrt or ompl-rrtconnect")
-    cfg = PlanCommandConfig(target, from_id, to_id, from_gt, to_gt, split, scene, frame, backend, seed, clearance_m)
-    res = plan_command(cfg)
-    if json:
-        emit_json(res | {"config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()}})
-        return
+def _show(res: dict[str, Any], _cfg: PlanCommandConfig) -> None:
     if not res["found"]:
         typer.echo("no collision-free path found")
-        raise typer.Exit(1)
+        raise typer.Exit(1)  # as a shell sees it; `--json` says `"found": false` and exits 0
     typer.echo(f"path of {len(res['path_world'])} waypoints, {res['length_m']:.3f} m")
     for w, uv in zip(res["path_world"], res["path_2d"], strict=True):
         typer.echo(f"  world [{w[0]:+.3f} {w[1]:+.3f} {w[2]:+.3f}] m   pixel ({uv[0]:.1f}, {uv[1]:.1f})")
+
+
+config_command(app, "plan", PlanCommandConfig, _run, _show,
+               help="Plan a collision-free path from above one object to above another; world, camera and pixel points.")
