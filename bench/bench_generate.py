@@ -55,14 +55,14 @@ def child() -> None:
         n, t = _floor(Path(job["root"]))
         print(json.dumps({"frames": n, "seconds": t}))
         return
-    import resource
+    from bench import peak_rss_mb
 
     t = time.perf_counter()
     m = generate(GenerateConfig(seed=11, progress=False, **job))
-    rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux: KiB
+    rss_mb, children_mb = peak_rss_mb()
     print(json.dumps({"seconds": time.perf_counter() - t, "import_s": t_import, "records": m["records"],
                       "counts": m["counts"], "layouts": m["run"]["layouts"], "frames": m["run"]["frames"],
-                      "rss_mb": rss_mb, "retried": m["run"]["units_retried"]}))
+                      "rss_mb": rss_mb, "children_rss_mb": children_mb, "retried": m["run"]["units_retried"]}))
 
 
 def _fresh(**job) -> dict:

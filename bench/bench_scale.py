@@ -105,9 +105,9 @@ def reader_child() -> None:
         from bopask.export.export import ExportConfig, export
 
         export(ExportConfig(out, job.removeprefix("export-"), dest=out / "export" / job))
-    # VmHWM, not ru_maxrss: the latter keeps the parent's RSS at the fork (Linux carries it over the exec)
-    hwm_kib = next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM:"))
-    print(json.dumps({"seconds": time.perf_counter() - t, "rss_mb": hwm_kib / 1024}))
+    from bench import peak_rss_mb
+
+    print(json.dumps({"seconds": time.perf_counter() - t, "rss_mb": peak_rss_mb()[0]}))
 
 
 def _reader_fresh(job: str, out: Path, preds: Path) -> dict:

@@ -140,13 +140,12 @@ def read_floor(out: Path, preds: Path) -> float:
 def child() -> None:
     """In a fresh process: score argv[1] (predictions) against argv[2] (OUT); prints one JSON line with the
     result, the seconds and the peak RSS [MB]."""
-    import resource
-
+    from bench import peak_rss_mb
     from bopask.score.run import ScoreConfig, score
 
     t = time.perf_counter()
     res = score(ScoreConfig(Path(sys.argv[1]), Path(sys.argv[2])))
-    rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux: KiB
+    rss_mb, _ = peak_rss_mb()
     print(json.dumps({"seconds": time.perf_counter() - t, "rss_mb": rss_mb, "res": res}))
 
 

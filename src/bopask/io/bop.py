@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import os
 import re
+from collections import OrderedDict
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -36,6 +37,9 @@ from bopask.io.images import (
 from bopask.io.models import ModelSet
 
 _SCENE_RE = re.compile(r"^\d{6}$")
+# Scenes kept parsed (the most recently read): a run over thousands of scenes holds a few, not all (~20 KB of
+# parsed JSON and frames per frame); one read again after it left is parsed again, to the same frames.
+SCENE_CACHE = 8
 _CAM_RE = re.compile(r"^scene_camera(?:_(?P<sensor>.+))?\.json$")
 
 
@@ -387,7 +391,7 @@ class BopDataset:
         if not self.root.is_dir():
             raise InputError("dataset root is not a folder", self.root)
         self.name = name or self.root.name
-        self._scenes: dict[tuple[str, int, str | None], Scene] = {}
+        self._scenes: OrderedDict[tuple[str, int, str | None], Scene] = OrderedDict()  # SCENE_CACHE, last read last
 
     @cached_property
     def models(self) -> ModelSet:
@@ -434,10 +438,13 @@ class BopDataset:
         return [int(p.name) for p in self.scene_dirs(split)]
 
     def scene(self, split: str, scene_id: int, sensor: str | None = None) -> Scene:
-        """Scene `scene_id` of `split` (cached); sensor None picks the classic files, or the first sensor
-        when the scene has only suffixed ones. InputError naming the valid scenes when it does not exist."""
+        """Scene `scene_id` of `split` (cached: the last SCENE_CACHE read); sensor None picks the classic files,
+        or the first sensor when the scene has only suffixed ones. InputError naming the valid scenes when it
+        does not exist."""
         key = (split, scene_id, sensor)
-        if key not in self._scenes:
+        if key in self._scenes:
+            self._scenes.move_to_end(key)
+        else:
             d = self.root / split / f"{scene_id:06d}"
             if not d.is_dir():
                 raise InputError(f"no scene {scene_id} in split {split!r} (have {self.scene_ids(split)})", d)
@@ -446,6 +453,8 @@ class BopDataset:
                 if sens:
                     sensor = sens[0]
             self._scenes[key] = Scene(self.name, split, d, sensor)
+            while len(self._scenes) > SCENE_CACHE:
+                self._scenes.popitem(last=False)
         return self._scenes[key]
 
 
