@@ -16,7 +16,14 @@ import pytest
 from bopask.errors import InputError
 from bopask.io.images import read_rgb
 from bopask.viz.overlay import TRUTH_RGB
-from bopask.viz.report import ReportConfig, frame_anchors, select_gallery, write_report
+from bopask.viz.report import (
+    GalleryDraw,
+    ReportConfig,
+    frame_anchors,
+    gallery_ids,
+    select_gallery,
+    write_report,
+)
 from bopask.viz.stats import dataset_stats
 from helpers_viz import build_out_tree
 
@@ -113,6 +120,23 @@ def test_gallery_selection_deterministic() -> None:
     assert len(select_gallery(records[:3], 10, seed=0)) == 3
 
 
+@pytest.mark.parametrize("shuffled", [False, True])
+def test_streamed_gallery_draws_what_the_sorted_id_lists_give(shuffled) -> None:
+    # generate's order (ids sorted within a type) and a shuffled one (read again, sorted, as gallery_ids does)
+    records = [{"id": f"d/s/{s:06d}/{i:06d}/{t}/{k}", "type": t} for t in TYPES for s in range(3)
+               for i in range(7) for k in range(1 + i % 3)]
+    if shuffled:
+        records = [records[i] for i in np.random.default_rng(5).permutation(len(records))]
+    ids: dict[str, list[str]] = {}
+    for r in records:
+        ids.setdefault(r["type"], []).append(r["id"])
+    for per_type, seed in ((4, 0), (5, 9), (100, 1)):
+        draw = GalleryDraw(per_type, seed)
+        assert list(draw.noting(iter(records))) == records
+        assert draw.unsorted == (set(TYPES) if shuffled else set())
+        assert draw.ids(lambda: iter(records)) == gallery_ids(ids, per_type, seed)
+
+
 def test_statistics_against_the_hand_built_tree(tree) -> None:
     _, records, _ = tree
     s = dataset_stats(records)
@@ -120,9 +144,9 @@ def test_statistics_against_the_hand_built_tree(tree) -> None:
     assert s.per_type == dict.fromkeys(TYPES, 4)
     assert s.yes_no == {"spatial": {"yes": 2, "no": 2}, "depth": {"yes": 2, "no": 2}}
     # path_world (0,0,.1) → (.1,0,.2) → (.2,.05,.1): √0.02 + √0.0225
-    assert s.path_length_m == pytest.approx([np.sqrt(0.02) + 0.15] * 4)
-    assert s.path_waypoints == [3] * 4 and s.blockers_per_record == [2] * 4
-    assert s.objects_per_frame == [3] * 4  # gt_idx 0, 1, 2 are named in every frame
+    assert list(s.path_length_m) == pytest.approx([np.sqrt(0.02) + 0.15] * 4)
+    assert list(s.path_waypoints) == [3] * 4 and list(s.blockers_per_record) == [2] * 4
+    assert list(s.objects_per_frame) == [3] * 4  # gt_idx 0, 1, 2 are named in every frame
 
 
 def test_anchors_prefer_pose_box_centres(tree) -> None:

@@ -5,10 +5,12 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Container, Iterable, Iterator
+from collections.abc import Callable, Container, Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
+
+import numpy as np
 
 from bopask.answers.formats import GRASP_KEYS, QA_TYPES
 from bopask.errors import InputError
@@ -138,20 +140,74 @@ def iter_records(out: Path, types: Iterable[str] | None = None) -> Iterator[dict
 
 def iter_records_in_files(out: Path, types: Iterable[str] | None = None) -> Iterator[tuple[Path, dict[str, Any]]]:
     """(file, record) of every record, as `iter_records`."""
-    seen: set[str] = set()
+    seen = _SeenIds(lambda: _record_lines(out, types))
     wanted = None if types is None else set(types)
     for path, lineno, rec in _record_lines(out, types):
         if not isinstance(rec, dict) or not _RECORD_KEYS <= rec.keys():
             raise InputError(f"line {lineno}: not a question-answer record (needs id, type, "
                              "image_size, target)", path)
         bad = record_problem(rec)
-        if bad is None and rec["id"] in seen:
-            bad = f"record id {rec['id']!r} appears twice"
         if bad is not None:
             raise InputError(f"line {lineno}: {bad}", path)
-        seen.add(rec["id"])
+        seen.add(rec["id"], path, lineno)
         if wanted is None or rec["type"] in wanted:
             yield path, rec
+    seen.check()
+
+
+class _SeenIds:
+    """The duplicate-id check of a record stream in ~8 bytes per id, not a set of every id string.
+
+    The ids of the last BATCH records are kept as strings (a repeat among them is found at once); then their
+    64-bit hashes join sorted runs of all earlier hashes (merged as a binary counter, so log2(n / BATCH) runs
+    at most), where a repeat is found up to BATCH records late. A hash hit is confirmed by reading the stream
+    again up to that record (64-bit hashes of a million ids collide with odds ~1e-7, a real repeat costs the
+    rereading), so only a true repeat raises. lines: a new pass over the stream's (file, line, record);
+    batch and hash_bits (≤ 64) other than the defaults make repeats across batches and colliding hashes
+    common, to see them handled."""
+
+    def __init__(self, lines: Callable[[], Iterator[tuple[Path, int, Any]]], batch: int = 65_536,
+                 hash_bits: int = 64) -> None:
+        self.lines, self.size, self.mask = lines, batch, (1 << hash_bits) - 1 if hash_bits < 64 else -1
+        self.batch: dict[str, tuple[Path, int]] = {}  # id → where it was read
+        self.runs: list[np.ndarray] = []  # sorted int64 hashes, longest first
+
+    def add(self, rid: str, path: Path, lineno: int) -> None:
+        """A record id read at (path, lineno); InputError when it appeared before."""
+        if rid in self.batch:
+            raise InputError(f"line {lineno}: record id {rid!r} appears twice", path)
+        self.batch[rid] = (path, lineno)
+        if len(self.batch) >= self.size:
+            self.check()
+
+    def check(self) -> None:
+        """Move the batch into the runs, raising InputError at its first id that an earlier batch holds."""
+        if not self.batch:
+            return
+        ids = list(self.batch)
+        h = np.fromiter(map(hash, ids), dtype=np.int64, count=len(ids)) & self.mask
+        hit = np.zeros(len(ids), dtype=bool)
+        for run in self.runs:
+            at = np.minimum(np.searchsorted(run, h), len(run) - 1)
+            hit |= run[at] == h
+        for i in np.flatnonzero(hit).tolist():  # in stream order: the first true repeat is reported
+            path, lineno = self.batch[ids[i]]
+            if self._read_before(ids[i], path, lineno):
+                raise InputError(f"line {lineno}: record id {ids[i]!r} appears twice", path)
+        self.batch.clear()
+        self.runs.append(np.sort(h))
+        while len(self.runs) > 1 and len(self.runs[-1]) >= len(self.runs[-2]):
+            last = self.runs.pop()
+            self.runs[-1] = np.sort(np.concatenate([self.runs[-1], last]))
+
+    def _read_before(self, rid: str, path: Path, lineno: int) -> bool:
+        """Whether a record before (path, lineno) of the stream has id rid."""
+        for p, n, rec in self.lines():
+            if (p, n) == (path, lineno):
+                return False
+            if isinstance(rec, dict) and rec.get("id") == rid:
+                return True
+        return False
 
 
 class JsonlSink:

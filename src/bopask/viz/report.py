@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 import shutil
-from collections.abc import Collection, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -82,11 +82,49 @@ def select_gallery(records: Sequence[Mapping], per_type: int, seed: int) -> list
     return [by_id[i] for i in gallery_ids(ids, per_type, seed)]
 
 
-def _noting_ids(records: Iterator[dict], ids_by_type: dict[str, list[str]]) -> Iterator[dict]:
-    """The records as they come, each one's id noted under its type meanwhile."""
-    for r in records:
-        ids_by_type.setdefault(r["type"], []).append(r["id"])
-        yield r
+class GalleryDraw:
+    """`gallery_ids` of a record stream without holding every id: `noting` counts each type's records and sees
+    whether their ids come in sorted order (as `generate` writes them), so that the ranks `gallery_ids` draws
+    are stream positions, which `ids` picks in one more pass; a type whose ids came unsorted has them all
+    collected in that pass, and sorted, as `gallery_ids` does."""
+
+    def __init__(self, per_type: int, seed: int) -> None:
+        self.per_type, self.seed = per_type, seed
+        self.n: dict[str, int] = {}
+        self.last: dict[str, str] = {}
+        self.unsorted: set[str] = set()
+
+    def noting(self, records: Iterable[dict]) -> Iterator[dict]:
+        """The records as they come, each counted under its type meanwhile."""
+        for r in records:
+            t, rid = r["type"], r["id"]
+            self.n[t] = self.n.get(t, 0) + 1
+            if t in self.last and not self.last[t] < rid:
+                self.unsorted.add(t)
+            self.last[t] = rid
+            yield r
+
+    def ids(self, records: Callable[[], Iterable[Mapping]]) -> list[str]:
+        """The ids `gallery_ids` would draw from every id `noting` saw; records: a new pass over the same stream."""
+        rng = np.random.default_rng(self.seed)
+        kinds = [t for t in QA_TYPES if self.n.get(t)] + sorted(t for t in self.n if t not in QA_TYPES)
+        picks = {k: np.sort(rng.choice(self.n[k], size=min(self.per_type, self.n[k]), replace=False)).tolist()
+                 for k in kinds}
+        at = {k: set(p) for k, p in picks.items() if k not in self.unsorted}
+        pools: dict[str, list[str]] = {k: [] for k in kinds if k in self.unsorted}
+        found: dict[tuple[str, int], str] = {}
+        pos = dict.fromkeys(at, 0)
+        for r in records() if kinds else ():
+            t = r["type"]
+            if t in pools:
+                pools[t].append(r["id"])
+            elif t in at:
+                if pos[t] in at[t]:
+                    found[(t, pos[t])] = r["id"]
+                pos[t] += 1
+        for pool in pools.values():
+            pool.sort()
+        return [pools[k][i] if k in pools else found[(k, i)] for k in kinds for i in picks[k]]
 
 
 def frame_anchors(records: Iterable[Mapping]) -> dict[str, dict[int, tuple[float, float]]]:
@@ -294,16 +332,16 @@ def write_report(cfg: ReportConfig) -> Path:
 def _build_report(cfg: ReportConfig, report_dir: Path) -> None:
     """Write index.html, its thumbnails and (with predictions) the per-sample scores into report_dir.
 
-    The records are streamed three times: for the statistics (and every id), for the records the page
-    shows, for the object anchors of their frames; only what the page shows is kept."""
+    The records are streamed four times: for the statistics (and the count of each type), for the gallery's
+    ids, for the records the page shows, for the object anchors of their frames; only what the page shows is
+    kept."""
     out = Path(cfg.out)
     manifest = read_json(out / "manifest.json") if (out / "manifest.json").is_file() else {}
-    ids_by_type: dict[str, list[str]] = {}
-    stats = dataset_stats(_noting_ids(iter_records(out), ids_by_type))
+    draw = GalleryDraw(cfg.per_type, cfg.seed)
+    stats = dataset_stats(draw.noting(iter_records(out)))
     img_dir = report_dir / THUMB_DIR
     img_dir.mkdir(parents=True)
-    shown = gallery_ids(ids_by_type, cfg.per_type, cfg.seed)
-    del ids_by_type
+    shown = draw.ids(lambda: iter_records(out))
     scored = None if cfg.predictions is None else score_for_report(out, cfg.predictions, report_dir, cfg.coords,
                                                                    keep=set(shown), worst=cfg.worst)
     if scored is not None:  # where the per-sample file will be once the folder is in place

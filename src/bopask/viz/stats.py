@@ -6,6 +6,7 @@ Pure: records in (dicts as in OUT/qa/*.jsonl), numbers out. Lengths: `path_lengt
 
 from __future__ import annotations
 
+from array import array
 from collections import Counter
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -43,20 +44,29 @@ def referenced_gt_idx(record: Mapping) -> set[int]:
     return out
 
 
+def _ints() -> array:
+    return array("q")
+
+
+def _floats() -> array:
+    return array("d")
+
+
 @dataclass
 class DatasetStats:
-    """Counts and distributions of a dataset; lists are per record (or per frame for objects)."""
+    """Counts and distributions of a dataset; the sequences are per record (or per frame for objects), typed
+    arrays (8 bytes a value, as a million records need) that read as lists of numbers."""
 
     n_records: int = 0
     per_type: dict[str, int] = field(default_factory=dict)
     per_scene: dict[str, int] = field(default_factory=dict)
     yes_no: dict[str, dict[str, int]] = field(default_factory=dict)
-    answer_chars: dict[str, list[int]] = field(default_factory=dict)
-    path_waypoints: list[int] = field(default_factory=list)
-    path_length_m: list[float] = field(default_factory=list)
-    path_length_px: list[float] = field(default_factory=list)
-    blockers_per_record: list[int] = field(default_factory=list)
-    objects_per_frame: list[int] = field(default_factory=list)
+    answer_chars: dict[str, array] = field(default_factory=dict)
+    path_waypoints: array = field(default_factory=_ints)
+    path_length_m: array = field(default_factory=_floats)
+    path_length_px: array = field(default_factory=_floats)
+    blockers_per_record: array = field(default_factory=_ints)
+    objects_per_frame: array = field(default_factory=_ints)
     n_frames: int = 0
 
     def summary(self) -> dict:
@@ -75,13 +85,13 @@ def dataset_stats(records: Iterable[Mapping]) -> DatasetStats:
     per_type: Counter = Counter()
     per_scene: Counter = Counter()
     yes_no = {t: {"yes": 0, "no": 0} for t in YES_NO_TYPES}
-    s = DatasetStats(answer_chars={t: [] for t in QA_TYPES})
+    s = DatasetStats(answer_chars={t: _ints() for t in QA_TYPES})
     objects: dict[str, set[int]] = {}
     for r in records:
         kind = r["type"]
         per_type[kind] += 1
         per_scene[scene_key(r)] += 1
-        s.answer_chars.setdefault(kind, []).append(len(r["answer"]))
+        s.answer_chars.setdefault(kind, _ints()).append(len(r["answer"]))
         objects.setdefault(frame_key(r), set()).update(referenced_gt_idx(r))
         t = r["target"]
         if kind in YES_NO_TYPES:
@@ -97,6 +107,6 @@ def dataset_stats(records: Iterable[Mapping]) -> DatasetStats:
                                                                if t not in QA_TYPES}
     s.per_scene = dict(sorted(per_scene.items()))
     s.yes_no = yes_no
-    s.objects_per_frame = [len(v) for _, v in sorted(objects.items())]
+    s.objects_per_frame = array("q", (len(v) for _, v in sorted(objects.items())))
     s.n_frames = len(objects)
     return s
