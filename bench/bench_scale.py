@@ -6,22 +6,24 @@
    workers, and a 2-node Ray cluster on this machine (`ray start --head` + `ray start --address`, one CPU
    each, started before the timed runs as a cluster is). Goals: 2 workers ≥ 1.6× 1 worker; Ray ≥ 0.8× the
    local 2 workers. On a shared machine these ratios are noisy: rerun on a quiet one.
-3. peak RSS of `export` (llava, hf) and of `report --predictions`, each in a fresh process, on a synthetic
-   record set (`bench_score`'s records and noisy predictions, one 640×480 image) at 20k and 200k records.
-   Goal: flat in the record count (the largest ≤ 1.3× the smallest), as both stream the records.
+3. peak RSS of `score`, `export` (llava, hf) and `report --predictions`, each in a fresh process, on a
+   synthetic record set (`bench_score`'s records and noisy predictions, one 640×480 image) at 20k, 200k and
+   1M records. Goal: flat in the record count (the largest ≤ 1.3× the smallest), as they stream the records.
 4. projected hours for 150k LM-O-like frames (640×480, 8 objects, all six types), from the time per frame
    measured on a sample, on one 2-core machine (× the measured 2-worker speed-up) and on 10 such nodes
    (× the measured Ray/local ratio).
 
-`python -m bench bench_scale [quick] [once] [memory|speed|readers]`: `quick` runs sizes ÷ 10 (a smoke run),
-`once` one round of part 2; `memory`, `speed` or `readers` runs that part alone (the projection needs
-`speed`'s ratios, and runs with it).
+`python -m bench bench_scale [quick] [once] [max=N] [memory|speed|readers]`: `quick` runs sizes ÷ 10 (a smoke
+run), `once` one round of part 2, `max=N` part 3 only up to N records; `memory`, `speed` or `readers` runs that
+part alone (the projection needs `speed`'s ratios, and runs with it). Every figure is printed with the load
+average at the time (`os.getloadavg`): on a shared machine, timings and ratios are only as good as that.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import shutil
 import statistics
 import sys
 import tempfile
@@ -35,7 +37,7 @@ W, H = 320, 240
 RSS_TYPES = ("pose", "spatial", "depth")  # the cheap types: many records per second, memory is the question
 RSS_SIZES = (1_000, 10_000, 100_000)
 RSS_OBJECTS, RSS_FRAMES = 8, 25  # per scene
-READER_SIZES = (20_000, 200_000)
+READER_SIZES = (20_000, 200_000, 1_000_000)
 SPEED_SCENES, SPEED_FRAMES, SPEED_OBJECTS = 20, 20, 5  # 400 frames
 REPEATS = 2
 BOP_ASK_FRAMES = 150_000
@@ -85,19 +87,26 @@ def memory(tmp: Path, scale: float) -> None:
         r = _fresh(root=root, out=tmp / f"m{n}_out", types=RSS_TYPES)
         rows.append(r)
         print(f"  {r['records']:>7} records ({r['frames']} frames): peak RSS {r['rss_mb']:.0f} MB, "
-              f"{r['records'] / r['seconds']:.0f} records/s, {r['frames'] / r['seconds']:.1f} frames/s", flush=True)
-    print(f"peak RSS largest / smallest: {rows[-1]['rss_mb'] / rows[0]['rss_mb']:.2f} (goal <= 1.3) "
-          f"at {rows[-1]['records'] / rows[0]['records']:.0f}x the records")
+              f"{r['records'] / r['seconds']:.0f} records/s, {r['frames'] / r['seconds']:.1f} frames/s "
+              f"(load {os.getloadavg()[0]:.1f})", flush=True)
+    print("generate peak RSS (VmHWM, 1 worker) at " + " / ".join(f"{r['records']:,}" for r in rows) + " records: "
+          + " / ".join(f"{r['rss_mb']:.0f}" for r in rows) + f" MB; largest / smallest "
+          f"{rows[-1]['rss_mb'] / rows[0]['rss_mb']:.2f} (goal <= 1.3) at {rows[-1]['records'] / rows[0]['records']:.0f}x "
+          "the records")
 
 
 def reader_child() -> None:
-    """In a fresh process: run argv[1] (export-llava | export-hf | report) on OUT argv[2] (predictions argv[3]);
+    """In a fresh process: run argv[1] (score | export-llava | export-hf | report) on OUT argv[2] (predictions argv[3]);
     prints one JSON line with the seconds and the peak RSS [MB]."""
     import json
 
     job, out, preds = sys.argv[1], Path(sys.argv[2]), Path(sys.argv[3])
     t = time.perf_counter()
-    if job == "report":
+    if job == "score":
+        from bopask.score.run import ScoreConfig, score
+
+        score(ScoreConfig(preds, out))
+    elif job == "report":
         from bopask.viz.report import ReportConfig, write_report
 
         write_report(ReportConfig(out=out, predictions=preds, progress=False))
@@ -139,8 +148,9 @@ def _grammatical_questions(out: Path) -> None:
         tmp.replace(path)
 
 
-def readers(tmp: Path, scale: float) -> None:
-    """Part 3: peak RSS of export and report --predictions against the number of records."""
+def readers(tmp: Path, scale: float, max_records: float = math.inf) -> None:
+    """Part 3: peak RSS of score, export and report --predictions against the number of records (sizes up to
+    max_records)."""
     import json
 
     import numpy as np
@@ -149,9 +159,9 @@ def readers(tmp: Path, scale: float) -> None:
     from bench.bench_score import W as IMG_W
     from bopask.io.images import write_png
 
-    jobs = ("export-llava", "export-hf", "report")
+    jobs = ("score", "export-llava", "export-hf", "report")
     rss: dict[str, list[float]] = {j: [] for j in jobs}
-    sizes = [int(n * scale) for n in READER_SIZES]
+    sizes = [int(n * scale) for n in READER_SIZES if n * scale <= max_records]
     for n in sizes:
         out, preds = write_dataset(tmp / f"r{n}", n)
         _grammatical_questions(out)
@@ -161,11 +171,13 @@ def readers(tmp: Path, scale: float) -> None:
         for j in jobs:
             r = _reader_fresh(j, out, preds)
             rss[j].append(r["rss_mb"])
-            print(f"  {j:<12} {n:>7} records: peak RSS {r['rss_mb']:.0f} MB, {n / r['seconds']:,.0f} records/s",
-                  flush=True)
+            print(f"  {j:<12} {n:>9,} records: peak RSS {r['rss_mb']:.0f} MB, {n / r['seconds']:,.0f} records/s "
+                  f"(load {os.getloadavg()[0]:.1f})", flush=True)
+        shutil.rmtree(tmp / f"r{n}")
     for j in jobs:
-        print(f"{j}: peak RSS largest / smallest {rss[j][-1] / rss[j][0]:.2f} (goal <= 1.3) "
-              f"at {sizes[-1] / sizes[0]:.0f}x the records")
+        print(f"{j}: peak RSS " + " / ".join(f"{v:.0f}" for v in rss[j]) + " MB at " +
+              " / ".join(f"{n:,}" for n in sizes) + f" records: largest / smallest {rss[j][-1] / rss[j][0]:.2f} "
+              f"(goal <= 1.3) at {sizes[-1] / sizes[0]:.0f}x the records")
 
 
 def speed(tmp: Path, scale: float, repeats: int = REPEATS) -> tuple[float, float]:
@@ -213,12 +225,13 @@ def projection(tmp: Path, speedup2: float, ray_ratio: float) -> None:
 def main() -> None:
     args = set(sys.argv[1:])
     scale = 0.1 if "quick" in args else 1.0
+    max_records = min((float(a.removeprefix("max=")) for a in args if a.startswith("max=")), default=math.inf)
     parts = {"memory", "speed", "readers"} & args or {"memory", "speed", "readers"}
     with tempfile.TemporaryDirectory(prefix="bench_scale_") as tmp:
         if "memory" in parts:
             memory(Path(tmp), scale)
         if "readers" in parts:
-            readers(Path(tmp), scale)
+            readers(Path(tmp), scale, max_records)
         if "speed" in parts:
             s2, ray = speed(Path(tmp), scale, 1 if "once" in args else REPEATS)
             projection(Path(tmp), s2, ray)

@@ -3,8 +3,10 @@ the JSONL, and the peak RSS of `bopask score`. Goals: time <= 3x the floor, peak
 
 Writes a synthetic dataset (`qa/<type>-NNNNN.jsonl` shards of 100k records, as `generate` writes them,
 640×480 images, all six types in equal parts) and a predictions file of noisy answers in both styles (with
-some prose and garbage) to a temporary folder, then times (a) `json.loads` of every line of both files,
-(b) `bopask score` on them in a fresh process (its peak RSS is that process's).
+some prose and garbage) to a temporary folder, then times, side by side in REPEATS rounds, (a) `json.loads`
+of every line of both files, (b) `bopask score` on them in a fresh process (its peak RSS is that process's
+VmHWM). `python -m bench bench_score [N]`: N records (default 1M). Each round prints the load average: on a
+shared machine the ratio is only as good as that.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ def _pts(a: np.ndarray) -> str:
 
 
 SHARD = 100_000  # records per shard, as `generate` writes by default
+REPEATS = 3  # rounds of floor and score side by side; the medians count
 
 
 def write_dataset(root: Path, n: int, seed: int = 0, distinct: int = 30_000) -> tuple[Path, Path]:
@@ -161,19 +164,28 @@ def _score_fresh(preds: Path, out: Path) -> dict:
 
 def main() -> None:
     n = int(sys.argv[2]) if len(sys.argv) > 2 else 1_000_000
+    import os
+    import statistics
+
     with tempfile.TemporaryDirectory(prefix="bench_score_") as tmp:
         t = time.perf_counter()
         out, preds = write_dataset(Path(tmp), n)
         n_files = len(list((out / "qa").glob("*.jsonl")))
         print(f"wrote {n} records ({n_files} shards) and predictions in {time.perf_counter() - t:.1f} s", flush=True)
-        floor = read_floor(out, preds)
-        run = _score_fresh(preds, out)
-    res, total = run["res"], run["seconds"]
+        floors, runs = [], []
+        for r in range(REPEATS):  # side by side: the floor, then score, each round
+            floors.append(read_floor(out, preds))
+            runs.append(_score_fresh(preds, out))
+            print(f"  round {r}: floor {floors[-1]:.1f} s, score {runs[-1]['seconds']:.1f} s, ratio "
+                  f"{runs[-1]['seconds'] / floors[-1]:.2f} (load {os.getloadavg()[0]:.1f})", flush=True)
+    res = runs[0]["res"]
     o = res["overall"]
-    print(f"score: {o['n']} predictions ({o['invalid']} invalid) in {total:.1f} s = {o['n'] / total:,.0f} /s")
-    print(f"floor (read + json.loads of both files): {floor:.1f} s = {o['n'] / floor:,.0f} /s")
-    print(f"ratio score / floor: {total / floor:.2f} (goal <= 3)")
-    print(f"peak RSS of score: {run['rss_mb']:.0f} MB (goal <= 1024 MB)")
+    floor, total = statistics.median(floors), statistics.median(r["seconds"] for r in runs)
+    print(f"score: {o['n']} predictions ({o['invalid']} invalid) in {total:.1f} s = {o['n'] / total:,.0f} /s (median)")
+    print(f"floor (read + json.loads of both files): {floor:.1f} s = {o['n'] / floor:,.0f} /s (median)")
+    print(f"ratio score / floor: {total / floor:.2f} (goal <= 3); rounds: "
+          + ", ".join(f"{r['seconds'] / f:.2f}" for r, f in zip(runs, floors, strict=True)))
+    print(f"peak RSS of score: {max(r['rss_mb'] for r in runs):.0f} MB (goal <= 1024 MB)")
     print("metrics:", {t: {k: round(v, 2) for k, v in d.items() if isinstance(v, float)} for t, d in res["types"].items()})
 
 
