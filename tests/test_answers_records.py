@@ -36,7 +36,7 @@ def test_distinct_ids_pass_also_when_their_hashes_collide():
     _feed(ids)
 
 
-@pytest.mark.parametrize("batch", [7, 65_536])
+@pytest.mark.parametrize("batch", [7, 16_384])
 def test_a_repeat_raises_at_its_line_within_and_across_batches(batch):
     ids = [f"ds/test/{i:06d}/spatial/0" for i in range(300)]
     ids.insert(250, ids[3])  # line 251 repeats line 4

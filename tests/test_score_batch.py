@@ -62,6 +62,18 @@ def test_batch_reader_matches_the_lenient_parsers(batch):
                 assert _same(pub.of(i), parse_grasp_published(text, size, dialect)), text
 
 
+def test_answers_without_a_digit_read_as_the_lenient_parsers_read_them():
+    texts = ["-", "", "[]", "[ ]", "Blockers: []", "none", "I'm sorry, I can't help.", "<points>Grasp center</points>",
+             "```json\n[]\n```", "(\u0663, \u0664) [\u0661, \u0662]"]  # the last: Arabic-Indic digits
+    for t in POINT_TYPES:
+        got, pub = read_point_answers(t, texts, [(64, 48)] * len(texts), ["pixel"] * len(texts))
+        for i, text in enumerate(texts):
+            want = parse_answer(t, text, (64, 48), "pixel")
+            assert bool(got.valid[i]) == want.valid and _same(got.of(i), want.points), (t, text)
+            if t == "grasp":
+                assert _same(pub.of(i), parse_grasp_published(text, (64, 48), "pixel")), text
+
+
 def test_fast_paths_take_well_formed_answers():
     g = np.array([[677, 349], [693, 367], [664, 332], [704, 407], [674, 370]], dtype=float)
     for dialect in DIALECTS:

@@ -33,6 +33,8 @@ _TAG = {yx: re.compile(r"<points " + (f"y=({_N}) x=({_N})" if yx else f"x=({_N})
 # exactly these points (by tag label, named; or by `Label: [x, y]`, in the dialect's order).
 _GRASP_PAPER = {yx: re.compile("".join(f"<points {'y' if yx else 'x'}=({_U}) {'x' if yx else 'y'}=({_U})>{lab}</points>"
                                        for lab in GRASP_LABELS)) for yx in (False, True)}
+_DIGIT = re.compile(r"\d")  # as the readers' numbers match it (Unicode digits too)
+_NO_POINTS = np.zeros((0, 2))
 _GRASP_LIST = re.compile(", ".join(lab + r": \[(" + _U + "), (" + _U + r")\]" for lab in GRASP_LABELS))
 
 
@@ -98,6 +100,13 @@ def read_point_answers(qa_type: str, texts: Sequence[object], sizes: Sequence[tu
     for i, (text, size, dialect) in enumerate(zip(texts, sizes, dialects, strict=True)):
         yx = dialect.endswith("-yx")
         got = _fast_grasp(text, yx) if grasp else _fast_points(text, yx)
+        if got is None and isinstance(text, str) and _DIGIT.search(text) is None and (
+                qa_type != "rearrangement" or "[" not in text):
+            # every point pattern needs a digit: nothing to read (nor an empty list `[]`, which needs a bracket)
+            slow[i], slow_valid[i] = None if grasp else _NO_POINTS, False
+            if grasp:
+                slow_pub[i] = None
+            continue
         if got is None:
             p = parse_answer(qa_type, text, size, dialect)
             slow[i], slow_valid[i] = p.points, p.valid

@@ -158,15 +158,15 @@ def iter_records_in_files(out: Path, types: Iterable[str] | None = None) -> Iter
 class _SeenIds:
     """The duplicate-id check of a record stream in ~8 bytes per id, not a set of every id string.
 
-    The ids of the last BATCH records are kept as strings (a repeat among them is found at once); then their
-    64-bit hashes join sorted runs of all earlier hashes (merged as a binary counter, so log2(n / BATCH) runs
-    at most), where a repeat is found up to BATCH records late. A hash hit is confirmed by reading the stream
+    The ids of the last `batch` records are kept as strings (a repeat among them is found at once); then their
+    64-bit hashes join sorted runs of all earlier hashes (merged as a binary counter, so log2(n / batch) runs
+    at most), where a repeat is found up to `batch` records late. A hash hit is confirmed by reading the stream
     again up to that record (64-bit hashes of a million ids collide with odds ~1e-7, a real repeat costs the
     rereading), so only a true repeat raises. lines: a new pass over the stream's (file, line, record);
     batch and hash_bits (≤ 64) other than the defaults make repeats across batches and colliding hashes
     common, to see them handled."""
 
-    def __init__(self, lines: Callable[[], Iterator[tuple[Path, int, Any]]], batch: int = 65_536,
+    def __init__(self, lines: Callable[[], Iterator[tuple[Path, int, Any]]], batch: int = 16_384,
                  hash_bits: int = 64) -> None:
         self.lines, self.size, self.mask = lines, batch, (1 << hash_bits) - 1 if hash_bits < 64 else -1
         self.batch: dict[str, tuple[Path, int]] = {}  # id → where it was read
