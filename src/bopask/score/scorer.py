@@ -28,7 +28,7 @@ METRICS: dict[str, tuple[str, ...]] = {
     "rearrangement": ("recall", "precision"), "spatial": ("accuracy",), "depth": ("accuracy",),
 }
 BY_KEYS = ("scene", "dataset")
-CHUNK = 50_000  # records parsed and scored at a time
+CHUNK = 10_000  # records parsed and scored at a time: ~6 KB each while they are (50k held 300 MB), no slower
 
 
 @dataclass
