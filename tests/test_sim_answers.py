@@ -40,10 +40,10 @@ def _lift_errors(out) -> np.ndarray:
     from bopask.answers.dialects import detect_dialect
     from bopask.answers.parse import parse_grasp
     from bopask.grasp.gripper import FRANKA_HAND
+    from bopask.grasp.lift import lift_grasp_on_object
     from bopask.io.bop import BopDataset
     from bopask.sim.answers import RecordScenes, read_manifest, record_T_world_from_cam
     from bopask.sim.config import SimConfig
-    from bopask.sim.lift import lift_grasp_on_object
 
     manifest = read_manifest(out)
     scenes = RecordScenes(BopDataset(manifest["source"]["root"]), manifest, SimConfig())
@@ -69,13 +69,10 @@ def _lift_errors(out) -> np.ndarray:
 
 
 def _assert_lifts_back(errs: np.ndarray) -> None:
-    # Whole-pixel answers leave the depth along the view ray to the object's surface: where both pads touch
-    # it, which a flat face leaves open over a few centimetres (the pads slide along it); the orientation
-    # is fixed by the points. On ~80 records 83% (synthetic) and 81% (LM-O) come back within 5 mm and 5°.
-    within = (errs[:, 0] <= 5) & (errs[:, 1] <= 5)
-    assert within.mean() >= 0.5, errs
-    assert np.median(errs[:, 0]) <= 6 and np.median(errs[:, 1]) <= 3, errs
-    assert errs[:, 0].max() <= 25 and errs[:, 1].max() <= 10, errs
+    # Whole-pixel answers leave the depth along the view ray to the object's surface (where both pads touch
+    # it, which a flat face leaves open) and, for a closing axis seen end-on, the axis itself: `generate`
+    # asks only grasps whose points pin them down, so every answer as written comes back within 5 mm and 5°.
+    assert np.all(errs[:, 0] <= 5.0) and np.all(errs[:, 1] <= 5.0), errs
 
 
 def test_ground_truth_grasps_lift_back_to_the_planned_grasps(oracle_dataset) -> None:

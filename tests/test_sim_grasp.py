@@ -11,7 +11,7 @@ pytest.importorskip("mujoco")
 from bopask.sim.build import build_scene  # noqa: E402
 from bopask.sim.config import SimConfig  # noqa: E402
 from bopask.sim.pieces import collision_pieces  # noqa: E402
-from bopask.sim.trial import grasp_trial  # noqa: E402
+from bopask.sim.trial import grasp_trial, rested_grasp, settle  # noqa: E402
 from helpers_sim import box_layout, top_grasp  # noqa: E402
 
 
@@ -46,6 +46,28 @@ def test_too_heavy_for_five_newtons_slips() -> None:
     scene = build_scene(box_layout((0.05, 0.08, 0.12)), cfg=cfg)
     assert scene.object_masses_kg[0] == pytest.approx(2.0)
     assert not grasp_trial(scene, 0, top_grasp((0.0, 0.0, 0.10), 0.05)).success
+
+
+def test_grasp_follows_an_object_laid_above_the_table_to_where_it_rests() -> None:
+    # A 3 cm tall box annotated 2.5 cm above the table (pose errors of real datasets) falls onto it: a grasp
+    # 1 cm under its annotated top would close 1.5 cm above the fallen box, but is executed on the box at rest.
+    lay = box_layout((0.05, 0.08, 0.03))
+    lay.objects[0].T_world_from_model[2, 3] += 0.025
+    scene = build_scene(lay)
+    g = top_grasp((0.0, 0.0, 0.045), 0.05)
+    settle(scene)
+    moved = rested_grasp(scene, 0, g).T_world_from_grasp
+    assert moved[:3, 3] == pytest.approx([0.0, 0.0, 0.02], abs=0.002)
+    assert moved[:3, :3] == pytest.approx(g.T_world_from_grasp[:3, :3], abs=0.01)
+    res = grasp_trial(scene, 0, g)
+    assert res.success, res
+    assert res.opening_m == pytest.approx(0.05, abs=0.005)  # the fingers stop at the box's sides
+
+
+def test_grasp_on_a_resting_object_is_not_moved(box_scene) -> None:
+    g = top_grasp((0.0, 0.0, 0.10), 0.05)
+    settle(box_scene)
+    assert rested_grasp(box_scene, 0, g).T_world_from_grasp == pytest.approx(g.T_world_from_grasp, abs=1e-3)
 
 
 @pytest.mark.slow

@@ -8,8 +8,9 @@ import trimesh
 
 from bopask.geometry import invert_T, is_rotation, make_T, project, transform_points
 from bopask.grasp.gripper import FRANKA_HAND, keypoints_2d
+from bopask.grasp.lift import lift_grasp
 from bopask.render import render_instance
-from bopask.sim.lift import lift_grasp, lift_path
+from bopask.sim.lift import lift_path
 from helpers_sim import R_TOP_DOWN, box_layout
 
 K = np.array([[500.0, 0, 320], [0, 500.0, 240], [0, 0, 1]])

@@ -14,6 +14,7 @@ import numpy as np
 
 from bopask.geometry import project
 from bopask.grasp.gripper import FRANKA_HAND, keypoints_2d
+from bopask.grasp.lift import lifts_back
 from bopask.qa.cache import LayoutCache
 from bopask.qa.config import GenerateConfig
 from bopask.qa.facts import ViewFacts
@@ -74,8 +75,10 @@ def pose_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cach
 
 def grasp_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cache: LayoutCache,
                 notes: list[str]) -> list[Item]:
-    """Grasp items: per object the first of its top grasps whose 5 keypoints points_2d [px] are in the image,
-    with T_cam_from_grasp (4, 4) [m] and the opening width_m [m]."""
+    """Grasp items: per object the first of its top grasps whose 5 keypoints points_2d [px] are in the image
+    and, rounded to whole pixels, lift back to it (`bopask.grasp.lift.lifts_back`: an answer that does not
+    pin its grasp down cannot be executed as meant), with T_cam_from_grasp (4, 4) [m] and the opening
+    width_m [m]."""
     out: list[Item] = []
     T_cam_from_world = f.view.T_cam_from_world
     for k in _in_random_order(f, rng):
@@ -85,16 +88,21 @@ def grasp_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cac
         if not grasps:
             notes.append("grasp: no collision-free grasp")
             continue
+        seen = False
         for g in grasps[: cfg.grasp_top_k]:
             T_cam_from_grasp = T_cam_from_world @ g.T_world_from_grasp
             pts = keypoints_2d(T_cam_from_grasp, g.width_m, f.view.K, FRANKA_HAND)
-            if f.inside(np.array(list(pts.values()))) and T_cam_from_grasp[2, 3] > 0:
+            if not (f.inside(np.array(list(pts.values()))) and T_cam_from_grasp[2, 3] > 0):
+                continue
+            seen = True
+            if lifts_back(g, f.layout.objects[f.index[k]], f.view.K, f.view.T_world_from_cam, FRANKA_HAND):
                 out.append(Item("grasp", _inst(f, k) | {"points_2d": pts, "T_cam_from_grasp": T_cam_from_grasp.tolist(),
                                                         "width_m": float(g.width_m)} | _execution(f),
                                 {"obj": int(k)}))
                 break
         else:
-            notes.append("grasp: no top grasp inside the image")
+            notes.append("grasp: no top grasp whose points lift back to it" if seen else
+                         "grasp: no top grasp inside the image")
     return sorted(out, key=lambda it: it.refs["obj"])
 
 

@@ -15,6 +15,7 @@ from bopask.answers.records import iter_records
 from bopask.errors import InputError
 from bopask.grasp.api import object_grasps
 from bopask.grasp.gripper import FRANKA_HAND
+from bopask.grasp.lift import lift_grasp_on_object
 from bopask.grasp.types import Grasp
 from bopask.io.bop import BopDataset
 from bopask.progress import Progress
@@ -22,7 +23,7 @@ from bopask.qa.config import GenerateConfig
 from bopask.scene import Layout, View
 from bopask.sim.build import build_scene
 from bopask.sim.config import SimConfig
-from bopask.sim.lift import lift_grasp_on_object, lift_path
+from bopask.sim.lift import lift_path
 from bopask.sim.place import PlaceTrial, pick_and_place, plan_carry
 from bopask.sim.scene import SimScene
 from bopask.sim.trial import grasp_trial

@@ -17,7 +17,7 @@ from scipy.spatial import ConvexHull, QhullError
 from bopask.grasp.types import Grasp
 from bopask.sim import hand
 from bopask.sim.scene import SimScene, Unreachable, body_pose, posed_vertices
-from bopask.sim.trial import grasp_and_lift, held, settle
+from bopask.sim.trial import grasp_and_lift, held, rested_grasp, settle
 
 GUARD_STEPS = 5  # physics steps between contact checks while setting an object down
 GUARD_BELOW_M = 0.01  # a guarded descent gives up this far below the floor
@@ -282,7 +282,8 @@ def pick_and_place(scene: SimScene, index: int, grasp: Grasp, path_world: np.nda
     (see PlaceTrial). The goal: with `goal_index`, the object it is to be brought to (success: the
     footprints at most cfg.place_tolerance_m apart, beside or on top); else the point goal_xy (2,) [m],
     by default the path's end in xy (success: the object's centre within cfg.place_tolerance_m of it).
-    An arm is parked in and guided by `posture` (7,) [rad] for this run when given (see `plan_carry`)."""
+    An arm is parked in and guided by `posture` (7,) [rad] for this run when given (see `plan_carry`).
+    `grasp` is on the object as laid out and moves with it as it settles (`rested_grasp`)."""
     path_world = np.asarray(path_world, float)
     goal = path_world[-1, :2] if goal_xy is None else np.asarray(goal_xy, float)
     q_home = None if posture is None else scene.driver.posture
@@ -292,7 +293,8 @@ def pick_and_place(scene: SimScene, index: int, grasp: Grasp, path_world: np.nda
         settle(scene)
         rest = [body_pose(scene, b) for b in scene.object_body_ids]
         try:
-            (grasped, tipped), reachable = carry_and_release(scene, index, grasp, path_world), True
+            (grasped, tipped), reachable = carry_and_release(scene, index, rested_grasp(scene, index, grasp),
+                                                             path_world), True
         except Unreachable:
             grasped, tipped, reachable = held(scene, index) == 2, False, False
     finally:

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
+from bopask.geometry import invert_T, transform_points
 from bopask.grasp.types import Grasp
 from bopask.sim import hand
 from bopask.sim.motion import shake_positions
-from bopask.sim.scene import SimScene, Unreachable
+from bopask.sim.scene import SimScene, Unreachable, body_pose
 
 
 @dataclass(frozen=True)
@@ -27,6 +30,16 @@ def settle(scene: SimScene) -> None:
     """Reset and let the objects come to rest with the hand parked."""
     hand.reset(scene)
     hand.step(scene, scene.cfg.settle_s)
+
+
+def rested_grasp(scene: SimScene, obj_index: int, grasp: Grasp) -> Grasp:
+    """`grasp`, given on Layout.objects[obj_index] as laid out, moved with the object to where it came to
+    rest in the settled scene: annotated poses err by about a centimetre (an object sinks into the table or
+    floats above it), so settling moves it by as much, and a grasp is executed on the object where it lies."""
+    T_rest_from_laid = body_pose(scene, scene.object_body_ids[obj_index]) @ invert_T(
+        scene.layout.objects[obj_index].T_world_from_model)
+    return Grasp(T_rest_from_laid @ grasp.T_world_from_grasp, grasp.width_m, grasp.score,
+                 transform_points(T_rest_from_laid, np.asarray(grasp.contacts_world, float)))
 
 
 def grasp_and_lift(scene: SimScene, grasp: Grasp) -> None:
@@ -55,13 +68,14 @@ def finger_opening_m(scene: SimScene) -> float:
 
 
 def grasp_trial(scene: SimScene, obj_index: int, grasp: Grasp) -> GraspTrial:
-    """Run one grasp on Layout.objects[obj_index] from a fresh, settled scene (see GraspTrial)."""
+    """Run one grasp on Layout.objects[obj_index] as laid out, from a fresh, settled scene, moved with the
+    object to where it rests (`rested_grasp`; see GraspTrial)."""
     cfg = scene.cfg
     settle(scene)
     body = scene.object_body_ids[obj_index]
     z0 = float(scene.data.xpos[body][2])
     try:
-        grasp_and_lift(scene, grasp)
+        grasp_and_lift(scene, rested_grasp(scene, obj_index, grasp))
         hand.follow(scene, shake_positions(hand.hand_position(scene), cfg.shake_amplitude_m, cfg.shake_hz,
                                            cfg.shake_cycles, cfg.timestep_s))
     except Unreachable:
