@@ -170,7 +170,7 @@ def readers(tmp: Path, scale: float) -> None:
 
 def speed(tmp: Path, scale: float, repeats: int = REPEATS) -> tuple[float, float]:
     """Part 2: 1 worker, 2 workers and a 2-node Ray cluster, alternating; returns (2w/1w, ray/2w)."""
-    from bopask.scale.cluster import local_cluster
+    from tests.helpers_cluster import local_cluster
 
     scenes = max(2, int(SPEED_SCENES * scale))
     root, _ = _synth(tmp / "speed", scenes, SPEED_FRAMES, SPEED_OBJECTS)

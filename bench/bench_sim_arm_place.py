@@ -18,8 +18,10 @@ def main() -> None:
     if panda_urdf() is None:
         print("skipped: the Panda model needs the `pybullet` package")
         return
+    from tests.helpers_sim import layout_place_outcomes
+
     from bopask.sim.config import SimConfig
-    from bopask.sim.evaluate import dataset_layouts, layout_place_outcomes
+    from bopask.sim.evaluate import dataset_layouts
     from bopask.synth import SynthConfig, synth
 
     res = {"none": [], "mink": []}

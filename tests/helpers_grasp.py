@@ -1,4 +1,5 @@
-"""Truth for grasp tests (no tests here): posed meshes, gripper lattices, and the Must-show counts."""
+"""Truth for grasp tests (no tests here): posed meshes, gripper lattices, the Must-show counts, and the
+two-contact force-closure margin (`friction_cone_margin`)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from scipy.spatial import cKDTree
 
 from bopask.geometry import transform_points
 from bopask.grasp.api import GraspConfig, grasp_candidates, object_grasps
-from bopask.grasp.force_closure import friction_cone_margin
+from bopask.grasp.force_closure import cone_margin
 from bopask.grasp.gripper import FRANKA_HAND, gripper_boxes
 
 GRIPPER = FRANKA_HAND
@@ -112,3 +113,15 @@ def assert_rates(total: dict, rate: float = 0.98, free_rate: float = 1.0) -> Non
     assert total["n"] > 0
     for k, r in (("contacts", rate), ("force_closure", rate), ("object_free", free_rate), ("table_free", free_rate)):
         assert total[k] >= r * total["n"], (k, total)
+
+
+def friction_cone_margin(contacts: np.ndarray, normals: np.ndarray, mu: float) -> np.ndarray:
+    """Margin (G,) in (−∞, 1]: 1 − (larger cone angle) / atan(μ); the grasp is force-closure iff ≥ 0.
+
+    contacts: (G, 2, 3) [m] left, right; normals: (G, 2, 3) unit outward normals there.
+    """
+    d = contacts[:, 1] - contacts[:, 0]
+    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
+    cos_l = np.einsum("gi,gi->g", -normals[:, 0], d)  # inward normal at left vs. line towards right
+    cos_r = np.einsum("gi,gi->g", normals[:, 1], d)  # inward normal at right (−n) vs. line towards left (−d)
+    return cone_margin(np.minimum(cos_l, cos_r), mu)

@@ -1,16 +1,20 @@
 """A hand-built OUT tree (SPEC "Dataset written by generate") for the overlay and report tests.
 
 Points are placed here by hand, so the pixel checks have a truth that does not come from the code
-under test. `build_out_tree` is imported by the test_viz*/test_report* modules.
+under test. `build_out_tree` is imported by the test_viz*/test_report* modules; `select_gallery` gives the
+records `viz.report.gallery_ids` picks.
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 from PIL import Image
+
+from bopask.viz.report import gallery_ids
 
 W, H = 200, 150
 SCENES = (1, 2)
@@ -140,3 +144,11 @@ def build_out_tree(root: Path) -> list[dict]:
     (root / "manifest.json").write_text(json.dumps(manifest))
     return records
 
+
+def select_gallery(records: Sequence[Mapping], per_type: int, seed: int) -> list[Mapping]:
+    """The records `gallery_ids` draws from `records`, in its order."""
+    by_id = {r["id"]: r for r in records}
+    ids: dict[str, list[str]] = {}
+    for r in records:
+        ids.setdefault(r["type"], []).append(r["id"])
+    return [by_id[i] for i in gallery_ids(ids, per_type, seed)]

@@ -15,8 +15,8 @@ import trimesh
 
 from bopask.geometry import invert_T, make_T, transform_points
 from bopask.io.images import write_png
-from bopask.perception.sensors import DepthSensor, simulate_depth
 from bopask.render import render_scene
+from helpers_sensors import DepthSensor, simulate_depth
 
 MAX_UP_DEG = 1.0
 MAX_HEIGHT_M = 0.015

@@ -9,10 +9,10 @@ import pytest
 from bopask.errors import InputError
 from bopask.grasp.antipodal import pair_scores
 from bopask.grasp.collision import box_hits, lowest_z
-from bopask.grasp.force_closure import friction_cone_margin
 from bopask.grasp.gripper import FRANKA_HAND, keypoints_grasp
 from bopask.grasp.nms import nms
 from bopask.grasp.single_view import complete_object
+from helpers_grasp import friction_cone_margin
 from helpers_grasp_backends import AntipodalBackend, LearnedGraspBackend, grasp_from_hand_pose
 from helpers_grasp_reference import pair_scores_reference
 

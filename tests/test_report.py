@@ -16,9 +16,9 @@ import pytest
 from bopask.errors import InputError
 from bopask.io.images import read_rgb
 from bopask.viz.overlay import TRUTH_RGB
-from bopask.viz.report import ReportConfig, frame_anchors, select_gallery, write_report
+from bopask.viz.report import ReportConfig, frame_anchors, write_report
 from bopask.viz.stats import dataset_stats
-from helpers_viz import build_out_tree
+from helpers_viz import build_out_tree, select_gallery
 
 TYPES = ("pose", "grasp", "trajectory", "rearrangement", "spatial", "depth")
 

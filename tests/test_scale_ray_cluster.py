@@ -17,7 +17,7 @@ from tests.conftest import REPO
 
 from bopask.qa.config import GenerateConfig
 from bopask.qa.generate import generate
-from bopask.scale.cluster import local_cluster
+from helpers_cluster import local_cluster
 from helpers_scale import tree_digest
 
 pytestmark = pytest.mark.slow

@@ -94,7 +94,8 @@ def test_arm_carries_a_box_over_a_can_to_the_goal() -> None:
 
 @pytest.mark.slow
 def test_planned_arm_pick_and_place_on_a_synthetic_scene(synth_root) -> None:
-    from bopask.sim.evaluate import dataset_layouts, layout_place_outcomes
+    from bopask.sim.evaluate import dataset_layouts
+    from helpers_sim import layout_place_outcomes
 
     layout = next(iter(dataset_layouts(synth_root, "test")))
     arm = [o for o in layout_place_outcomes(layout, SimConfig(arm="mink")) if o.planned]

@@ -41,7 +41,8 @@ def test_path_through_the_can_knocks_it_over(box_and_can) -> None:
 
 @pytest.mark.slow
 def test_planned_pick_and_place_on_a_synthetic_scene(synth_root) -> None:
-    from bopask.sim.evaluate import dataset_layouts, layout_place_outcomes
+    from bopask.sim.evaluate import dataset_layouts
+    from helpers_sim import layout_place_outcomes
 
     layout = next(iter(dataset_layouts(synth_root, "test")))
     outcomes = layout_place_outcomes(layout, SimConfig())

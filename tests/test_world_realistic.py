@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import pytest
 
-from bopask.perception.sensors import AZURE_KINECT, D435_VGA, ZED
+from helpers_sensors import AZURE_KINECT, D435_VGA, ZED
 from helpers_world import MAX_HEIGHT_M, MAX_UP_DEG, Case, evaluate, format_table
 
 pytestmark = pytest.mark.slow

@@ -9,8 +9,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from bopask.perception.sensors import D435_HD, ZED
 from helpers_cli import BOPASK
+from helpers_sensors import D435_HD, ZED
 from helpers_world import MAX_HEIGHT_M, MAX_UP_DEG, Case, evaluate, format_table, render_capture
 
 pytestmark = pytest.mark.slow

@@ -12,11 +12,9 @@ from bopask.errors import FrameSkipped, InputError
 from bopask.grasp.api import grasp_candidates, object_grasps
 from bopask.grasp.gripper import FRANKA_HAND, Gripper
 from bopask.io.bop import BopDataset
-from bopask.plan.api import plan_path
 from bopask.scene import Layout
 from bopask.sim.build import build_scene
 from bopask.sim.config import SimConfig
-from bopask.sim.place import pick_and_place, plan_carry
 from bopask.sim.trial import grasp_trial
 from bopask.world.layouts import LayoutConfig
 from bopask.world.resolve import FrameRef, LayoutResolver
@@ -107,39 +105,3 @@ def summarize(outcomes: list[ObjectOutcome]) -> dict:
             "top1_success_rate_graspable": rate([o.top1 for o in graspable]),
             "top5_success_rate_graspable": rate([o.top5 for o in graspable]),
             "baseline_success_rate_graspable": rate([bool(o.baseline) for o in graspable])}
-
-
-@dataclass(frozen=True)
-class PlaceOutcome:
-    """One planned pick-and-place: object `from_index` carried to above object `to_index`."""
-
-    layout: str
-    from_index: int
-    to_index: int
-    planned: bool  # a grasp and a path were found
-    success: bool
-    error_m: float | None
-    knocked: tuple[int, ...]
-    reachable: bool = True  # False: the arm could not follow the motion (IK failed)
-
-    def to_json(self) -> dict:
-        return asdict(self)
-
-
-def layout_place_outcomes(layout: Layout, cfg: SimConfig, gripper: Gripper = FRANKA_HAND,
-                          seed: int = 0) -> list[PlaceOutcome]:
-    """Each object i in turn carried along the planned path to object (i + 1) mod n by its best grasp
-    (an arm's: the best it can carry the object with, see `bopask.sim.place.plan_carry`)."""
-    scene = build_scene(layout, gripper, cfg)
-    n, out = len(layout.objects), []
-    for i in range(n if n > 1 else 0):
-        j = (i + 1) % n
-        grasps = object_grasps(layout, i, gripper)
-        path = plan_path(layout, i, j, seed=seed + i) if grasps else None
-        if path is None:
-            out.append(PlaceOutcome(layout.key, i, j, False, False, None, ()))
-            continue
-        g, posture = plan_carry(scene, i, grasps, path)
-        r = pick_and_place(scene, i, g, path, posture=posture, goal_index=j)
-        out.append(PlaceOutcome(layout.key, i, j, True, r.success, r.error_m, r.knocked, r.reachable))
-    return out

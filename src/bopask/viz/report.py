@@ -86,15 +86,6 @@ def gallery_ids(ids_by_type: Mapping[str, Sequence[str]], per_type: int, seed: i
     return out
 
 
-def select_gallery(records: Sequence[Mapping], per_type: int, seed: int) -> list[Mapping]:
-    """The records `gallery_ids` draws from `records`, in its order."""
-    by_id = {r["id"]: r for r in records}
-    ids: dict[str, list[str]] = {}
-    for r in records:
-        ids.setdefault(r["type"], []).append(r["id"])
-    return [by_id[i] for i in gallery_ids(ids, per_type, seed)]
-
-
 def _noting_ids(records: Iterator[dict], ids_by_type: dict[str, list[str]]) -> Iterator[dict]:
     """The records as they come, each one's id noted under its type meanwhile."""
     for r in records:

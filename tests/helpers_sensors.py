@@ -1,4 +1,4 @@
-"""Depth-sensor models: turn an exact rendered depth into what a real RGB-D camera returns.
+"""Depth-sensor models for the realistic world tests (no tests here): turn an exact rendered depth into what a real RGB-D camera returns.
 
 Models range-dependent noise σ(z) = a·z² + b, quantisation, range limits, holes (blobs, and dark or
 specular objects), flying pixels at silhouettes (mixed foreground/background returns) and a smooth,
