@@ -21,11 +21,10 @@ from bopask.viz.report import (
     ReportConfig,
     frame_anchors,
     gallery_ids,
-    select_gallery,
     write_report,
 )
 from bopask.viz.stats import dataset_stats
-from helpers_viz import build_out_tree
+from helpers_viz import build_out_tree, select_gallery
 
 TYPES = ("pose", "grasp", "trajectory", "rearrangement", "spatial", "depth")
 

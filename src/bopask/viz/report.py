@@ -86,15 +86,6 @@ def gallery_ids(ids_by_type: Mapping[str, Sequence[str]], per_type: int, seed: i
     return out
 
 
-def select_gallery(records: Sequence[Mapping], per_type: int, seed: int) -> list[Mapping]:
-    """The records `gallery_ids` draws from `records`, in its order."""
-    by_id = {r["id"]: r for r in records}
-    ids: dict[str, list[str]] = {}
-    for r in records:
-        ids.setdefault(r["type"], []).append(r["id"])
-    return [by_id[i] for i in gallery_ids(ids, per_type, seed)]
-
-
 class GalleryDraw:
     """`gallery_ids` of a record stream without holding every id: `noting` counts each type's records and sees
     whether their ids come in sorted order (as `generate` writes them), so that the ranks `gallery_ids` draws
