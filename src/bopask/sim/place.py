@@ -24,7 +24,7 @@ from bopask.sim import hand
 from bopask.sim.floating import FloatingHand
 from bopask.sim.scene import SimScene, Unreachable, body_pose, posed_vertices
 from bopask.sim.sweep import Sweep
-from bopask.sim.trial import grasp_and_lift, grasp_trial, held, settle
+from bopask.sim.trial import grasp_and_lift, grasp_trial, held, rested_grasp, settle
 
 GUARD_STEPS = 5  # physics steps between contact checks while setting an object down
 GUARD_BELOW_M = 0.01  # a guarded descent gives up this far below the floor
@@ -374,12 +374,13 @@ def _floating_carry(scene: SimScene, index: int, grasps: list[Grasp], path_world
             yield spot
 
     fallback = None
-    for g in grasps[:top_k]:
+    for g_laid in grasps[:top_k]:
+        g = rested_grasp(scene, index, g_laid)  # where it is executed (see `pick_and_place`)
         if not approach_clear(scene, g, sweep):
             continue
         # picked, lifted and shaken, it neither slips out nor swings in the fingers: nor will it in the carry
         R_rest = body_pose(scene, scene.object_body_ids[index])[:3, :3]
-        holds = grasp_trial(scene, index, g).success
+        holds = grasp_trial(scene, index, g_laid).success
         holds = holds and _tilt_deg(R_rest, body_pose(scene, scene.object_body_ids[index])[:3, :3]) <= SWING_DEG
         settle(scene)
         if not holds:
@@ -388,8 +389,8 @@ def _floating_carry(scene: SimScene, index: int, grasps: list[Grasp], path_world
             if set_down_clear(scene, index, g, path_world, spot, sweep) and stands_there(scene, index, *spot):
                 T = g.T_world_from_grasp
                 if sweep.clear(T[:3, :3], carry_waypoints(scene, index, g, path_world, spot)[:-3], g.width_m / 2, T):
-                    return Carry(g, None, spot)
-                fallback = fallback or Carry(g, None, spot)
+                    return Carry(g_laid, None, spot)
+                fallback = fallback or Carry(g_laid, None, spot)
                 break
     return fallback or Carry(grasps[0], None, set_down_xy(scene, index, path_world))
 
@@ -438,7 +439,8 @@ def pick_and_place(scene: SimScene, index: int, grasp: Grasp, path_world: np.nda
     footprints at most cfg.place_tolerance_m apart, beside or on top); else the point goal_xy (2,) [m],
     by default the path's end in xy (success: the object's centre within cfg.place_tolerance_m of it).
     An arm is parked in and guided by `posture` (7,) [rad] for this run when given, and the object is set
-    down at `spot` when given (see `plan_carry`)."""
+    down at `spot` when given (see `plan_carry`). `grasp` is on the object as laid out and moves with it as
+    it settles (`rested_grasp`)."""
     path_world = np.asarray(path_world, float)
     goal = path_world[-1, :2] if goal_xy is None else np.asarray(goal_xy, float)
     q_home = None if posture is None else scene.driver.posture
@@ -448,7 +450,8 @@ def pick_and_place(scene: SimScene, index: int, grasp: Grasp, path_world: np.nda
         settle(scene)
         rest = [body_pose(scene, b) for b in scene.object_body_ids]
         try:
-            (grasped, tipped), reachable = carry_and_release(scene, index, grasp, path_world, spot), True
+            (grasped, tipped), reachable = carry_and_release(scene, index, rested_grasp(scene, index, grasp),
+                                                             path_world, spot), True
         except Unreachable:
             grasped, tipped, reachable = held(scene, index) == 2, False, False
     finally:
