@@ -188,6 +188,13 @@ def grasp_records(cap, T_world_from_cam: np.ndarray, n_tab: np.ndarray, d_tab: f
     return out
 
 
+def best_iou(truth: np.ndarray, seg: np.ndarray) -> float:
+    """Mask IoU of a true instance truth (H, W) bool with the segment of seg (H, W) int ids (0 = background)
+    that overlaps it best (0 when none does)."""
+    ids = [i for i in np.unique(seg[truth]) if i != 0]
+    return max(((truth & (seg == i)).sum() / (truth | (seg == i)).sum() for i in ids), default=0.0)
+
+
 def masked_instances(cap) -> list[tuple[int, np.ndarray]]:
     from bopask.perception.masks import instance_masks
 

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from bopask.commands.grasps import GraspsConfig, grasps
 from bopask.geometry import invert_T, transform_points
+from bopask.grasp.run import GraspsConfig, grasps
 from bopask.io.capture import load_capture
 from bopask.world.capture import capture_world
 from helpers_real import MAX_OPENING_M, core_world, erosion_px, frames, grasp_records, min_area_rect
