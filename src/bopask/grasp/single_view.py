@@ -148,6 +148,19 @@ def revolve(points: np.ndarray, normals: np.ndarray, centre_xy: np.ndarray, step
     return p.reshape(-1, 3), n.reshape(-1, 3)
 
 
+def outer_normals(points: np.ndarray, normals: np.ndarray, centre_xy: np.ndarray) -> np.ndarray:
+    """Unit normals (N, 3) of points (N, 3) [m] on a surface of revolution about the vertical axis through
+    centre_xy (2,), their radial part turned outward where it faces the axis: a cup or bowl seen from above
+    shows the inside of its far wall, and its hidden side, what a finger closing from outside meets, is the
+    outside of that thin wall."""
+    r = points[:, :2] - centre_xy
+    r /= np.maximum(np.linalg.norm(r, axis=1, keepdims=True), 1e-12)
+    radial = np.einsum("ij,ij->i", normals[:, :2], r)
+    out = normals.copy()
+    out[:, :2] -= 2 * np.minimum(radial, 0)[:, None] * r
+    return out
+
+
 def prism_walls(points: np.ndarray, spacing_m: float, near_m: float = 0.015) -> tuple[np.ndarray, np.ndarray]:
     """Vertical walls over the convex hull of the points' footprint, each up to WALL_TOP_MARGIN_M below the
     highest point within near_m [m] of it in plan, sampled every spacing_m [m]. Returns points (M, 3),
@@ -222,7 +235,7 @@ def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float 
         centre = fit_vertical_axis(obs_p, obs_n)
         centre = axis_from_normals(obs_p, obs_n) if centre is None else centre
     if centre is not None:
-        hid_p, hid_n = revolve(obs_p, obs_n, centre)
+        hid_p, hid_n = revolve(obs_p, outer_normals(obs_p, obs_n, centre), centre)
         primitive = "revolution"
     else:
         hid_p, hid_n = prism_walls(pts, spacing_m) if len(pts) >= 3 else (np.zeros((0, 3)), np.zeros((0, 3)))
