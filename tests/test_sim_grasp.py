@@ -11,6 +11,7 @@ pytest.importorskip("mujoco")
 from bopask.sim.build import build_scene  # noqa: E402
 from bopask.sim.config import SimConfig  # noqa: E402
 from bopask.sim.pieces import collision_pieces  # noqa: E402
+from bopask.sim.scene import body_pose  # noqa: E402
 from bopask.sim.trial import grasp_trial, rested_grasp, settle  # noqa: E402
 from helpers_sim import box_layout, top_grasp  # noqa: E402
 
@@ -85,3 +86,26 @@ def test_concave_ring_is_decomposed_and_keeps_its_hole() -> None:
 def test_convex_box_is_one_hull() -> None:
     pieces = collision_pieces(trimesh.creation.box((0.05, 0.08, 0.12)), SimConfig())
     assert len(pieces) == 1 and pieces[0][1] == pytest.approx(0.05 * 0.08 * 0.12)
+
+
+def test_a_bar_held_far_from_its_centre_swings_down_and_scores_lower() -> None:
+    # A 30 cm, 0.3 kg bar across its 3 cm: at its centre the weight has no lever about the closing axis;
+    # 12 cm out its torque (0.35 N·m) beats what two 5 N pads hold by friction, and the bar swings down.
+    from bopask.grasp.api import GraspConfig, balance_preference, centre_of_mass_world
+    from bopask.grasp.cache import GraspCache
+
+    lay = box_layout((0.03, 0.30, 0.03))
+    scene = build_scene(lay, cfg=SimConfig(density_kg_m3=0.3 / (0.03 * 0.30 * 0.03)))
+    centre, end = top_grasp((0.0, 0.0, 0.02), 0.03), top_grasp((0.0, 0.12, 0.02), 0.03)
+
+    def tilt_deg(g) -> float:  # of the bar's long axis after the trial
+        res = grasp_trial(scene, 0, g)
+        assert res.finger_contacts == 2, res
+        return float(np.degrees(np.arcsin(abs(body_pose(scene, scene.object_body_ids[0])[2, 1]))))
+
+    assert tilt_deg(centre) < 5.0
+    assert tilt_deg(end) > 20.0
+    c = centre_of_mass_world(lay, 0, GraspCache())
+    assert c == pytest.approx([0.0, 0.0, 0.015], abs=1e-6)
+    T = np.stack([centre.T_world_from_grasp, end.T_world_from_grasp])
+    assert balance_preference(T, c, GraspConfig()) == pytest.approx([1.0, 1.0 - GraspConfig().prefer_balanced])

@@ -42,6 +42,8 @@ class GraspConfig(SamplerParams):
     collision_tol_m: float = 0.001  # mesh tests may report boxes this close to a neighbour as hits
     prefer_above: float = 0.3  # score weight of approaching downwards
     prefer_camera: float = 0.2  # score weight of approaching along the camera's line of sight
+    prefer_balanced: float = 0.2  # score weight of a short lever of the object's weight about the closing axis
+    balance_lever_m: float = 0.1  # a lever this long or longer scores 1 − prefer_balanced
     shadow_m: float = 0.15  # a mesh-less neighbour occupies its camera shadow up to this far (horizontally) behind it
     seed: int = 0
 
@@ -156,6 +158,27 @@ def approach_preference(T_world_from_grasp: np.ndarray, viewpoint: np.ndarray | 
     return f + cfg.prefer_camera * np.clip(np.einsum("gi,gi->g", a, v), 0, 1)
 
 
+def centre_of_mass_world(layout: Layout, obj_index: int, cache: GraspCache) -> np.ndarray:
+    """Centre of mass (3,) [m, world] of object obj_index at uniform density (as the simulator weighs it):
+    of its mesh (its hull's when the mesh is not closed), or of its completed cloud."""
+    obj = layout.objects[obj_index]
+    if obj.model is None:
+        return _capture_cloud(layout, obj, cache).points.mean(0)
+    mesh = obj.model.mesh
+    c = mesh.center_mass if mesh.is_watertight else mesh.convex_hull.center_mass
+    return transform_points(obj.T_world_from_model, np.asarray(c, float)[None])[0]
+
+
+def balance_preference(T_world_from_grasp: np.ndarray, centre_world: np.ndarray, cfg: GraspConfig) -> np.ndarray:
+    """Score factor (G,) in [1 − cfg.prefer_balanced, 1]: lifted, the object's weight at centre_world (3,) [m]
+    turns it about the closing axis x with the lever |((c − o) × ẑ) · x| [m]; the fingers resist that torque
+    by friction over their small pads only (a drill held far from its centre swings down), so a short
+    lever is preferred."""
+    r = np.asarray(centre_world, float) - T_world_from_grasp[:, :3, 3]
+    lever = np.abs(np.einsum("gi,gi->g", np.cross(r, [0.0, 0.0, 1.0]), T_world_from_grasp[:, :3, 0]))
+    return 1 - cfg.prefer_balanced * np.clip(lever / cfg.balance_lever_m, 0, 1)
+
+
 def _to_grasps(gs: GraspSet, score: np.ndarray) -> list[Grasp]:
     return [Grasp(gs.T_frame_from_grasp[i], float(gs.width_m[i]), float(score[i]), gs.contacts[i])
             for i in range(len(gs))]
@@ -184,7 +207,8 @@ def scored_set(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND, c
             return gs, np.zeros(0)
         free = lowest_z(gs.T_frame_from_grasp, gripper.opening_m(gs.width_m), gripper) >= cfg.table_clearance_m
         gs = gs.take(np.flatnonzero(free))
-        score = gs.score * approach_preference(gs.T_frame_from_grasp, _viewpoint(layout), cfg)
+        score = (gs.score * approach_preference(gs.T_frame_from_grasp, _viewpoint(layout), cfg)
+                 * balance_preference(gs.T_frame_from_grasp, centre_of_mass_world(layout, obj_index, cache), cfg))
         order = np.argsort(-score, kind="stable")
         return gs.take(order), score[order]
 
@@ -400,7 +424,7 @@ def object_grasps(layout: Layout, obj_index: int, gripper: Gripper = FRANKA_HAND
     return _to_grasps(gs.take(keep_arr), score[keep_arr])
 
 
-__all__ = ["GraspConfig", "grasp_candidates", "no_grasp_reason", "unreliable_depth", "narrowest_width_m", "colliding_objects", "colliding_objects_batch", "object_grasps",
+__all__ = ["GraspConfig", "balance_preference", "centre_of_mass_world", "grasp_candidates", "no_grasp_reason", "unreliable_depth", "narrowest_width_m", "colliding_objects", "colliding_objects_batch", "object_grasps",
            "candidate_set", "scored_set", "approach_preference", "collision_points_world"]
 
 
