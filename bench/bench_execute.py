@@ -5,7 +5,11 @@ before and after `bopask verify`; and the trials per second. Synthetic scenes (`
 
 Measured on the LM-O sample (12 frames, 47 grasp and 23 trajectory records, seed 0): executed GT
 trajectories 0% (planned 0%) when the carried object was released over the goal object's top, 61% (planned
-65%) with the set-down at a stable spot (`bopask.sim.place.set_down_xy`); grasps unchanged, 77% (planned 81%)."""
+65%) with the set-down at a stable spot (`bopask.sim.place.set_down_xy`). Executed GT grasps on LM-O 77%
+(planned 81%, n=47) → 92% (94%) with grasps executed on the object where it settled (`sim.trial.rested_grasp`;
+the annotated poses sink into or float above the table by up to 2 cm) → 96% (93%, n=46) asking only grasps
+whose whole-pixel points lift back (`grasp.lift.lifts_back`) → 100% (100%, n=45) ranking a short lever of
+the weight about the closing axis higher (`grasp.api.balance_preference`); synthetic 100% (100%, n=24)."""
 
 from __future__ import annotations
 
