@@ -5,7 +5,12 @@ before and after `bopask verify`; and the trials per second. Synthetic scenes (`
 
 Measured on the LM-O sample (12 frames, 47 grasp and 23 trajectory records, seed 0): executed GT
 trajectories 0% (planned 0%) when the carried object was released over the goal object's top, 61% (planned
-65%) with the set-down at a stable spot (`bopask.sim.place.set_down_xy`); grasps unchanged, 77% (planned 81%)."""
+65%) with the set-down at a stable spot (`bopask.sim.place.set_down_xy`); grasps unchanged, 77% (planned 81%).
+Trajectories 91% (21 of 23; planned 91%) once the planner kept the carried object's whole box clear and the
+floating hand chose grasp and spot by dry runs (`bopask.sim.place.plan_carry`: clear approach, a grasp that
+holds through a trial, a clear set-down where the object stands); synthetic 92% (11 of 12). Measured on a
+machine shared by ~7 jobs (load ~20 on 2 cores): a trajectory then took ~80 s of wall time (about 5 s of
+simulation and up to five grasp trials), so trials per second are not comparable across runs."""
 
 from __future__ import annotations
 
