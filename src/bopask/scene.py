@@ -91,6 +91,7 @@ class CaptureInputs:
     objects_without_depth: list[int]  # left out: too few valid depth points
     object_depth: dict[int, dict[str, float]]  # depth_coverage, core_coverage, kept_fraction (0–1) per instance
     unreliable_depth: dict[int, str]  # kept but not grasped on: why its depth is not to be trusted
+    depth_m: np.ndarray | None = None  # (H, W) [m] the capture's depth (0: missing), for what the camera saw through
 
 
 @dataclass
