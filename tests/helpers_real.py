@@ -73,14 +73,53 @@ def extents(points_world: np.ndarray, axes: np.ndarray) -> np.ndarray:
     return np.array([s[0], s[1], max(float(points_world[:, 2].max()), 0.0)])
 
 
-def careful_table_fit(depth_m: np.ndarray, K: np.ndarray, n_est: np.ndarray, d_est: float,
-                      exclude: np.ndarray) -> tuple[np.ndarray, float]:
-    """The table plane (unit normal (3,) towards the camera, offset d [m]: n·p + d = 0) refit on the
-    full-resolution table pixels (within 2 cm of the estimate, outside `exclude` (H, W) bool): Open3D RANSAC
-    at 2.5 σ of the sensor noise at the table's median range (σ = 1.5 mm · z², floored at 1 mm), then least
-    squares on the inliers, twice."""
-    import open3d as o3d
+TABLE_REGIONS = Path(__file__).parent / "data" / "real_table_regions.json"
+TUKEY_C = 4.685  # Tukey's biweight at 95% efficiency, in robust σ
 
+
+def tukey_plane(points: np.ndarray, n: np.ndarray, d: float, iters: int = 20) -> tuple[np.ndarray, float]:
+    """Tukey-biweight IRLS plane (unit normal (3,), d [m]) of points (N, 3) [m] from a start plane (n, d):
+    residuals beyond TUKEY_C robust σ weigh nothing, so object bases and mixed pixels drop out."""
+    for _ in range(iters):
+        r = points @ n + d
+        c = TUKEY_C * max(1.4826 * float(np.median(np.abs(r))), 1e-4)
+        w = np.clip(1.0 - (r / c) ** 2, 0.0, None) ** 2
+        mu = (points * w[:, None]).sum(0) / w.sum()
+        q = points - mu
+        n = np.linalg.eigh((q * w[:, None]).T @ q)[1][:, 0]
+        d = -float(n @ mu)
+    return n, d
+
+
+def _towards_camera(n: np.ndarray, d: float) -> tuple[np.ndarray, float]:
+    return (n, d) if d > 0 else (-n, -d)
+
+
+def region_table_fit(depth_m: np.ndarray, K: np.ndarray, polygons: list) -> tuple[np.ndarray, float]:
+    """The table plane (unit normal (3,) towards the camera, d [m]: n·p + d = 0) of a hand-checked table
+    region: polygons [[[u, v], ...], ...] [px] drawn on the RGB image inside the table's top, clear of objects,
+    rims and shadows; a plain least-squares plane of their valid, non-flying pixels, then Tukey IRLS."""
+    from PIL import Image, ImageDraw
+
+    from bopask.geometry import backproject
+    from bopask.perception.cloud import flying_pixels, valid_depth
+
+    img = Image.new("L", depth_m.shape[::-1], 0)
+    for poly in polygons:
+        ImageDraw.Draw(img).polygon([tuple(q) for q in poly], fill=1)
+    pts, _ = backproject(depth_m, K, (np.asarray(img) > 0) & valid_depth(depth_m) & ~flying_pixels(depth_m))
+    mu = pts.mean(0)
+    n = np.linalg.svd(pts - mu, full_matrices=False)[2][2]
+    return _towards_camera(*tukey_plane(pts, n, -float(n @ mu)))
+
+
+def careful_table_fit(depth_m: np.ndarray, K: np.ndarray, n_est: np.ndarray, d_est: float,
+                      exclude: np.ndarray, seed: int = 0) -> tuple[np.ndarray, float]:
+    """The table plane (unit normal (3,) towards the camera, d [m]: n·p + d = 0) refit on the
+    full-resolution table pixels (within 2 cm of the estimate, outside `exclude` (H, W) bool): a seeded
+    RANSAC over uniform triplets (numpy: the same plane on every run and thread count) at 2.5 σ of the sensor
+    noise at the table's median range (σ = 1.5 mm · z², floored at 1 mm), then Tukey IRLS from its inliers'
+    least-squares plane."""
     from bopask.geometry import backproject
     from bopask.perception.cloud import flying_pixels, valid_depth
 
@@ -89,19 +128,52 @@ def careful_table_fit(depth_m: np.ndarray, K: np.ndarray, n_est: np.ndarray, d_e
     pts = pts[np.abs(pts @ n_est + d_est) < 0.02]
     z = float(np.median(np.linalg.norm(pts, axis=1)))
     thr = 2.5 * max(0.001, 0.0015 * z * z)
-    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
-    o3d.utility.random.seed(0)
-    (a, b, c, d), inl = pc.segment_plane(thr, 3, 2000)
-    n = np.array([a, b, c])
-    p = pts[inl]
-    for _ in range(2):
-        mu = p.mean(0)
-        n = np.linalg.svd(p - mu, full_matrices=False)[2][2]
-        d = -float(n @ mu)
-        p = pts[np.abs(pts @ n + d) < thr]
-    if d < 0:
-        n, d = -n, -d
-    return n, d
+    rng = np.random.default_rng(seed)
+    tri = pts[rng.integers(0, len(pts), (2000, 3))]
+    nrm = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    ok = np.linalg.norm(nrm, axis=1) > 1e-9
+    nrm = nrm[ok] / np.linalg.norm(nrm[ok], axis=1)[:, None]
+    dd = -np.einsum("ij,ij->i", nrm, tri[ok, 0])
+    sub = pts[rng.choice(len(pts), min(20000, len(pts)), replace=False)]
+    best = int(np.argmax((np.abs(sub @ nrm.T + dd) < thr).sum(0)))
+    p = pts[np.abs(pts @ nrm[best] + dd[best]) < thr]
+    mu = p.mean(0)
+    n = np.linalg.svd(p - mu, full_matrices=False)[2][2]
+    return _towards_camera(*tukey_plane(pts, n, -float(n @ mu)))
+
+
+def table_truth(folder: Path, cap, n_est: np.ndarray, d_est: float) -> tuple[np.ndarray, float, str]:
+    """The table plane (n (3,) towards the camera, d [m]) of a capture (`io.capture.Capture` of folder) and how
+    it was found: "region" (its hand-checked table region in TABLE_REGIONS, independent of the estimate), else
+    "refit" (careful_table_fit within 2 cm of the estimate n_est·p + d_est = 0, the masks' objects (mask.png,
+    union masks) dilated 5 px left out; ClearGrasp on its opaque ground-truth depth)."""
+    import json
+
+    from PIL import Image
+
+    opaque = folder / "depth_opaque.npy"
+    depth = np.load(opaque).astype(np.float32) if opaque.is_file() else cap.depth_m
+    depth = np.where(np.isfinite(depth) & (depth > 0), depth, 0)
+    key = f"{folder.parent.name}/{folder.name}"
+    regions = json.loads(TABLE_REGIONS.read_text())
+    if key in regions:
+        return (*region_table_fit(depth, cap.K, regions[key]), "region")
+    excl = np.zeros(depth.shape, bool)
+    for name in ("objects_union_mask.png", "transparent_objects_union_mask.png"):
+        if (folder / name).is_file():
+            excl |= np.asarray(Image.open(folder / name)) > 0
+    if cap.instance_mask is not None:
+        excl |= cap.instance_mask > 0
+    return (*careful_table_fit(depth, cap.K, n_est, d_est, ndimage.binary_dilation(excl, iterations=5)), "refit")
+
+
+def world_error(folder: Path, cap, T_world_from_cam: np.ndarray) -> tuple[float, float, str]:
+    """(up-vector error [deg], camera-height error [m], truth kind of `table_truth`) of an estimated
+    T_world_from_cam (4, 4) of the capture cap in folder."""
+    T_wc = np.asarray(T_world_from_cam, float)
+    n_est, d_est = T_wc[2, :3], float(T_wc[2, 3])  # world z in the camera frame; the camera's height
+    n_t, d_t, how = table_truth(folder, cap, n_est, d_est)
+    return angle_deg(n_t, n_est), abs(d_t - d_est), how
 
 
 def angle_deg(a: np.ndarray, b: np.ndarray) -> float:

@@ -51,9 +51,32 @@ class SceneObject:
         return v.min(0), v.max(0)
 
     def center_world(self) -> np.ndarray:
-        """Centre (3,) [m] of the world AABB."""
+        """Centre (3,) [m]: of the world AABB for a mesh; for an observed cloud, the area centroid of its filled
+        footprint on the table (x, y) at the AABB's mid-height (a cloud's box is skewed by the faces the camera
+        sees, its points by their density)."""
         lo, hi = self.aabb_world()
-        return (lo + hi) / 2
+        if self.model is not None:
+            return (lo + hi) / 2
+        return np.array([*footprint_centroid(self.points_world[:, :2]), (lo[2] + hi[2]) / 2])
+
+
+FOOTPRINT_CELL_M = 0.005
+FOOTPRINT_CLOSE_CELLS = 3  # bridges the gaps between voxelised (6 mm) samples and small holes in the depth
+
+
+def footprint_centroid(xy: np.ndarray, cell_m: float = FOOTPRINT_CELL_M) -> np.ndarray:
+    """Area centroid (2,) [m] of the footprint of points xy (N, 2) [m]: their cells on a grid of cell_m,
+    closed and hole-filled."""
+    from scipy import ndimage
+
+    pad = FOOTPRINT_CLOSE_CELLS + 1
+    lo = xy.min(0)
+    ij = np.floor((xy - lo) / cell_m).astype(np.int64) + pad
+    occ = np.zeros(ij.max(0) + pad + 1, bool)
+    occ[ij[:, 0], ij[:, 1]] = True
+    st = ndimage.generate_binary_structure(2, 2)
+    occ = ndimage.binary_fill_holes(ndimage.binary_closing(occ, st, iterations=FOOTPRINT_CLOSE_CELLS))
+    return lo + (np.argwhere(occ).mean(0) - pad + 0.5) * cell_m
 
 
 @dataclass

@@ -56,12 +56,13 @@ class LayoutPlanner:
         self.clearance = ObjectClearance(layout)
 
     def end_point(self, index: int) -> np.ndarray | None:
-        """The free point (3,) [m] over object `index`'s box centre, lift_m above its top or the lowest free
-        height above that, up to the workspace ceiling; None when the whole column is blocked."""
-        lo, hi = self.clearance.lo[index], self.clearance.hi[index]
+        """The free point (3,) [m] over object `index`'s centre (`SceneObject.center_world`), lift_m above its
+        top or the lowest free height above that, up to the workspace ceiling; None when the whole column is
+        blocked."""
+        hi = self.clearance.hi[index]
         z0 = hi[2] + self.cfg.lift_m
         z = np.arange(z0, self.ws.hi[2] + 1e-9, self.cfg.voxel_m) if z0 <= self.ws.hi[2] else np.array([z0])
-        c = (lo + hi) / 2
+        c = self.layout.objects[index].center_world()
         col = np.column_stack([np.full_like(z, c[0]), np.full_like(z, c[1]), z])
         free = np.flatnonzero(self.world.points_free(col))
         return col[free[0]] if len(free) else None

@@ -146,8 +146,10 @@ def _on_surface(c: _Candidate, P: np.ndarray, ok: np.ndarray, cfg: PlaneConfig) 
 
 
 def _resting_segments(c: _Candidate, grid: DepthGrid, cfg: PlaneConfig, others: list[_Candidate]
-                      ) -> tuple[int, list[int]]:
-    """Objects resting on a candidate, from the depth segments above it, and which of the others they carry.
+                      ) -> tuple[int, list[int], list[int]]:
+    """Objects resting on a candidate, from the depth segments above it, which of the others they carry, and
+    which of the others they hold together (most of its surface on their tops: a plane fitted across object
+    tops, a lid's).
 
     A segment rests on it when its lowest point is on the plane, over its region, and it stands up from it
     by min_object_height_m, is lower than support_height_m and narrower than max_object_m. One that holds
@@ -163,7 +165,7 @@ def _resting_segments(c: _Candidate, grid: DepthGrid, cfg: PlaneConfig, others: 
     thr = np.maximum(cfg.segment_threshold_m * np.maximum(1.0, np.linalg.norm(P, axis=1)), 4.0 * c.sigma_m)
     ids, k = segments((ok & (h > thr)).reshape(grid.usable.shape), cfg.min_segment_px)
     if k == 0:
-        return 0, []
+        return 0, [], []
     ids = ids.ravel()
     sel = ids > 0
     size = np.bincount(ids[sel], None, k + 1)[1:]
@@ -176,7 +178,9 @@ def _resting_segments(c: _Candidate, grid: DepthGrid, cfg: PlaneConfig, others: 
     rest = ((np.bincount(ids[sel], inside.astype(float), k + 1)[1:] >= 0.5 * size) & (lo < cfg.rest_tolerance_m)
             & (top - lo > max(cfg.min_object_height_m, 4.0 * c.sigma_m)) & (top < cfg.support_height_m)
             & (ext < cfg.max_object_m))
-    carried = []
+    # Standing on it, however wide (touching objects merge into one segment): whose tops a plane may hold.
+    stands = (lo < cfg.rest_tolerance_m) & (top < cfg.support_height_m)
+    carried, held = [], []
     for j, o in enumerate(others):
         if not _parallel_above(o, c, cfg):
             continue
@@ -184,6 +188,8 @@ def _resting_segments(c: _Candidate, grid: DepthGrid, cfg: PlaneConfig, others: 
         holds = np.bincount(ids[on], None, k + 1)[1:] >= max(5.0, 0.5 * on.sum())
         if np.any(holds & rest):
             carried.append(j)
+        if on.any() and np.mean(stands[ids[on] - 1] & (ids[on] > 0)) >= 0.5:
+            held.append(j)
         if c.d - o.d > cfg.support_height_m:  # a closer board above is a shelf: what stands under it counts
             under = np.bincount(ids[sel], _under(o, P[sel], cfg).astype(float), k + 1)[1:]
             rest &= holds | (under < 0.5 * size)
@@ -191,11 +197,11 @@ def _resting_segments(c: _Candidate, grid: DepthGrid, cfg: PlaneConfig, others: 
     m = rest[ids[sel] - 1]
     ij = np.floor((uv[sel][m] - c.origin) / cfg.grid_m).astype(np.int64)
     if len(ij) == 0:
-        return 0, carried
+        return 0, carried, held
     ij -= ij.min(0)
     occ = np.zeros(ij.max(0) + 1, bool)
     occ[ij[:, 0], ij[:, 1]] = True
-    return int(ndimage.label(ndimage.binary_dilation(occ))[1]), carried
+    return int(ndimage.label(ndimage.binary_dilation(occ))[1]), carried, held
 
 
 def _score(c: _Candidate, points: np.ndarray, object_ids: np.ndarray | None, cfg: PlaneConfig,
@@ -266,6 +272,7 @@ def choose_support_plane(points_cam: np.ndarray, uv_px: np.ndarray, object_ids: 
         # Objects on a tray count for the table the tray rests on: the support is under the most objects.
         seg = [_resting_segments(c, grid, cfg, cands) for c in cands]
         carried = {(i, j) for i in range(len(cands)) for j in seg[i][1]}
+        held = {(i, j) for i in range(len(cands)) for j in seg[i][2]}
         resting = [seg[i][0] + sum(seg[j][0] for j in range(len(cands)) if (i, j) in carried)
                    for i in range(len(cands))]
     # A support is one of the view's large planes: a region with under a quarter of the largest's inliers
@@ -288,9 +295,10 @@ def choose_support_plane(points_cam: np.ndarray, uv_px: np.ndarray, object_ids: 
     best = cands[ib]
     if grid is not None:
         # Unknown objects on the floor around a desk: a higher parallel plane with objects that does not
-        # rest on the winner wins unless the winner holds more than twice as many.
+        # rest on the winner wins unless the winner holds more than twice as many; not one whose surface is
+        # mostly the tops of objects standing on the winner.
         higher = [c for j, c in enumerate(cands) if _parallel_above(c, best, cfg) and resting[j] >= 1
-                  and resting[ib] <= 2 * resting[j] and (ib, j) not in carried]
+                  and resting[ib] <= 2 * resting[j] and (ib, j) not in carried | held]
         if higher:
             best = max(higher, key=lambda c: c.score)
             best.info["over_lower_plane"] = True
