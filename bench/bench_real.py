@@ -8,13 +8,16 @@ temporary `git worktree` when git can make one).
   inside the mask) with the measured normal there within 35° of the closing axis; transparent objects (ClearGrasp, the union mask
   split into its parts) flagged and not grasped;
 - clouds: worst and median |extent − core extent| (core points on the table left out) of the object clouds (min-area box on the table, height);
-- world: up-vector error [deg] and camera-height error [mm] against a careful plane fit (RANSAC at 2.5 σ of
-  the sensor's noise at that range on the table pixels, then least squares on its inliers, ClearGrasp on
+- world: up-vector error [deg] and camera-height error [mm] against the table plane: of a hand-checked table
+  region (tests/data/real_table_regions.json: ucn_demo, which has no masks), else a careful refit (seeded
+  RANSAC at 2.5 σ of the sensor's noise at that range on the table pixels, then Tukey IRLS; ClearGrasp on
   its opaque ground-truth depth);
-- plan: horizontal distance of the path ends to the objects' centres (GraspNet-1Billion's 6D poses).
+- plan: horizontal distance of the path ends to the objects' centres (GraspNet-1Billion's 6D poses);
+- segmentation: share of the masked captures' objects that the mask-free segmentation (mask.png hidden)
+  finds with mask IoU ≥ 0.5.
 
 Truths never use the code under test, except the world frame that turns the GT centres horizontal and the
-2 cm band that picks the table pixels for the careful fit (the fit itself is independent).
+2 cm band that picks the table pixels for the careful refit where no hand-checked region is drawn.
 """
 
 from __future__ import annotations
@@ -27,20 +30,20 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from scipy import ndimage
 from scipy.spatial import cKDTree
 from tests.helpers_real import (
     MAX_OPENING_M,
-    angle_deg,
-    careful_table_fit,
+    best_iou,
     contact_ok,
     core_mask,
     core_world,
     extents,
     frames,
+    hidden_copy,
     masked_instances,
     min_area_rect,
     transparent_capture,
+    world_error,
 )
 
 REPO = Path(__file__).resolve().parents[1]
@@ -54,43 +57,37 @@ def measure(root: Path = REAL) -> dict:
     from bopask.commands.grasps import GraspsConfig, grasps
     from bopask.commands.plan import PlanCommandConfig, plan_command
     from bopask.errors import BopaskError
-    from bopask.geometry import backproject, invert_T, transform_points
+    from bopask.geometry import backproject, transform_points
     from bopask.io.capture import load_capture
     from bopask.perception.cloud import estimate_normals
     from bopask.world.capture import capture_layout
 
+    try:  # mask-free segmentation (issue 14): absent from the code before it
+        from bopask.world.unmasked import segment_capture
+    except ImportError:
+        segment_capture = None
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     acc: dict[str, dict[str, list]] = {}
     tmp = Path(tempfile.mkdtemp(prefix="bench_real_"))
     for source, folder in frames(root):
-        a = acc.setdefault(source, {k: [] for k in ("up_deg", "height_mm", "graspable", "grasped", "contacts",
-                                                     "ext_err_m", "plan_m", "transparent", "errors")})
+        a = acc.setdefault(source, {k: [] for k in ("up_deg", "height_mm", "truth", "graspable", "grasped",
+                                                     "contacts", "ext_err_m", "plan_m", "seg_iou", "transparent",
+                                                     "errors")})
         cap = load_capture(folder)
-        opaque = folder / "depth_opaque.npy"
-        truth_depth = np.load(opaque).astype(np.float32) if opaque.is_file() else cap.depth_m
-        truth_depth = np.where(np.isfinite(truth_depth) & (truth_depth > 0), truth_depth, 0)
         try:
             layout = capture_layout(cap)
         except BopaskError as e:
             a["errors"].append(f"{folder.name}: {e}")
             continue
         T_wc = np.asarray(layout.views[0].T_world_from_cam)
-        T_cw = invert_T(T_wc)
-        up_est = T_cw[:3, 2]  # world z in the camera frame
-        h_est = float(T_wc[2, 3])
-        excl = np.zeros(cap.depth_m.shape, bool)
-        for name in ("objects_union_mask.png", "transparent_objects_union_mask.png"):
-            if (folder / name).is_file():
-                from PIL import Image
-
-                excl |= np.asarray(Image.open(folder / name)) > 0
-        if cap.instance_mask is not None:
-            excl |= cap.instance_mask > 0
-        excl = ndimage.binary_dilation(excl, iterations=5)
-        n_t, d_t = careful_table_fit(truth_depth, cap.K, up_est, -float(up_est @ T_cw[:3, 3]) + 0.0, excl)
-        a["up_deg"].append(angle_deg(n_t, up_est))
-        a["height_mm"].append(1e3 * abs(d_t - h_est))
+        up_deg, height_m, how, (n_t, d_t) = world_error(folder, cap, T_wc)
+        a["up_deg"].append(up_deg)
+        a["height_mm"].append(1e3 * height_m)
+        a["truth"].append(how)
         inst = masked_instances(cap)
+        if inst and segment_capture is not None:
+            seg = segment_capture(load_capture(hidden_copy(folder, tmp / "hidden" / source / folder.name)))
+            a["seg_iou"] += [best_iou(m, seg.instance_mask) for _, m in inst]
         if inst:
             res = grasps(GraspsConfig(folder, top=5))
             by_id = {o["id"]: o for o in res["objects"]}
@@ -155,7 +152,11 @@ def summary(acc: dict) -> dict[str, dict[str, str]]:
              if a["ext_err_m"] else "-",
              "plan end [cm] max/med": f"{100 * max(a['plan_m']):.1f} / {100 * np.median(a['plan_m']):.1f}"
              if a["plan_m"] else "-",
-             "transparent flagged": f"{sum(a['transparent'])}/{len(a['transparent'])}" if a["transparent"] else "-"}
+             "segmented IoU>=0.5": f"{sum(v >= 0.5 for v in a['seg_iou'])}/{len(a['seg_iou'])}"
+             if a["seg_iou"] else "-",
+             "transparent flagged": f"{sum(a['transparent'])}/{len(a['transparent'])}" if a["transparent"] else "-",
+             "world truth": ", ".join(f"{a['truth'].count(k)} {k}" for k in sorted(set(a["truth"])))
+             if a["truth"] else "-"}
         if a["errors"]:
             r["errors"] = "; ".join(a["errors"])
         out[s] = r

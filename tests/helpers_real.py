@@ -167,13 +167,14 @@ def table_truth(folder: Path, cap, n_est: np.ndarray, d_est: float) -> tuple[np.
     return (*careful_table_fit(depth, cap.K, n_est, d_est, ndimage.binary_dilation(excl, iterations=5)), "refit")
 
 
-def world_error(folder: Path, cap, T_world_from_cam: np.ndarray) -> tuple[float, float, str]:
-    """(up-vector error [deg], camera-height error [m], truth kind of `table_truth`) of an estimated
-    T_world_from_cam (4, 4) of the capture cap in folder."""
+def world_error(folder: Path, cap, T_world_from_cam: np.ndarray
+                ) -> tuple[float, float, str, tuple[np.ndarray, float]]:
+    """(up-vector error [deg], camera-height error [m], truth kind and table plane (n, d) of `table_truth`)
+    of an estimated T_world_from_cam (4, 4) of the capture cap in folder."""
     T_wc = np.asarray(T_world_from_cam, float)
     n_est, d_est = T_wc[2, :3], float(T_wc[2, 3])  # world z in the camera frame; the camera's height
     n_t, d_t, how = table_truth(folder, cap, n_est, d_est)
-    return angle_deg(n_t, n_est), abs(d_t - d_est), how
+    return angle_deg(n_t, n_est), abs(d_t - d_est), how, (n_t, d_t)
 
 
 def angle_deg(a: np.ndarray, b: np.ndarray) -> float:
@@ -238,3 +239,20 @@ def transparent_capture(folder: Path, tmp: Path) -> Path | None:
         ids[lab == c] = k
     Image.fromarray(ids).save(out / "mask.png")
     return out
+
+
+def hidden_copy(src: Path, dst: Path) -> Path:
+    """A copy of capture src without mask.png (and without anything but the capture layout's files)."""
+    import shutil
+
+    dst.mkdir(parents=True)
+    for name in ("camera.json", "rgb.png", "depth.npy", "labels.json"):
+        if (src / name).is_file():
+            shutil.copy(src / name, dst / name)
+    return dst
+
+
+def best_iou(truth: np.ndarray, seg: np.ndarray) -> float:
+    """Mask IoU of a true instance (H, W) bool with its best-matching segment of an id image seg (H, W)."""
+    ids = [i for i in np.unique(seg) if i != 0]
+    return max(((truth & (seg == i)).sum() / (truth | (seg == i)).sum() for i in ids), default=0.0)

@@ -7,7 +7,6 @@ the captures that ship only a union (gqcnn clutter): segmented objects must lie 
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -16,25 +15,13 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from helpers_real import best_iou, hidden_copy
+
 MASKED = ["sixdof_graspnet_demo", "gqcnn_primesense", "graspnet1b_kinect"]
 
 
 def _real_captures(real: Path, source: str, with_file: str) -> list[Path]:
     return sorted(p.parent for p in (real / source).glob(f"*/{with_file}"))
-
-
-def _hidden(src: Path, dst: Path) -> Path:
-    """A copy of capture src without mask.png (and without anything but the capture layout's files)."""
-    dst.mkdir(parents=True)
-    for name in ("camera.json", "rgb.png", "depth.npy", "labels.json"):
-        if (src / name).is_file():
-            shutil.copy(src / name, dst / name)
-    return dst
-
-
-def _best_iou(truth: np.ndarray, seg: np.ndarray) -> float:
-    ids = [i for i in np.unique(seg) if i != 0]
-    return max(((truth & (seg == i)).sum() / (truth | (seg == i)).sum() for i in ids), default=0.0)
 
 
 @pytest.fixture(scope="module")
@@ -48,10 +35,10 @@ def ious(real_root: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str,
     for source in MASKED:
         for cap_dir in _real_captures(real_root, source, "mask.png"):
             truth = load_capture(cap_dir).instance_mask
-            cap = load_capture(_hidden(cap_dir, tmp / source / cap_dir.name))
+            cap = load_capture(hidden_copy(cap_dir, tmp / source / cap_dir.name))
             assert cap.instance_mask is None
             seg = segment_capture(cap).instance_mask
-            out.setdefault(source, []).extend(_best_iou(truth == i, seg) for i in np.unique(truth) if i != 0)
+            out.setdefault(source, []).extend(best_iou(truth == i, seg) for i in np.unique(truth) if i != 0)
     return out
 
 
@@ -93,7 +80,7 @@ def test_segments_of_clutter_lie_inside_the_union(real_root: Path, tmp_path: Pat
 def test_segment_command_and_grasps_without_mask(real_root: Path, tmp_path: Path) -> None:
     """`bopask segment` writes a PNG whose ids are numbered left to right; `grasps`, `world` and `plan` run on
     a capture without mask.png on those same ids."""
-    cap = _hidden(real_root / "ucn_demo" / "000000", tmp_path / "cap")
+    cap = hidden_copy(real_root / "ucn_demo" / "000000", tmp_path / "cap")
     run = [sys.executable, "-m", "bopask.cli"]
     r = subprocess.run([*run, "segment", str(cap), "--out", str(tmp_path / "m.png")], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
@@ -122,7 +109,7 @@ def test_ask_and_report_on_a_real_capture_without_mask(real_root: Path, tmp_path
     the image shows (size, colour), never by number; `report` renders those records."""
     from bopask.perception.appearance import SIZE_CLASSES_M
 
-    cap = _hidden(real_root / "ucn_demo" / "000000", tmp_path / "cap")
+    cap = hidden_copy(real_root / "ucn_demo" / "000000", tmp_path / "cap")
     run = [sys.executable, "-m", "bopask.cli"]
     r = subprocess.run([*run, "ask", str(cap), "--out", str(tmp_path / "out")], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr

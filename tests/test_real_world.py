@@ -35,7 +35,7 @@ def test_world_up_and_height_on_real_captures(real_root, source):
     for src, folder in frames(real_root):
         if src == source:
             cap = load_capture(folder)
-            rows.append((folder.name, *world_error(folder, cap, capture_world(cap).T_world_from_cam)))
+            rows.append((folder.name, *world_error(folder, cap, capture_world(cap).T_world_from_cam)[:3]))
     assert rows
     assert max(r[1] for r in rows) <= MAX_UP_DEG, rows
     assert max(r[2] for r in rows) <= MAX_HEIGHT_M, rows
