@@ -104,6 +104,12 @@ def trajectory_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator
     path_2d (N, 2) [px], when the whole path projects into the image."""
     ks = np.flatnonzero(f.askable)
     pairs = [(int(a), int(b)) for a in ks for b in ks if a != b and f.ident[a] != f.ident[b]]
+    if f.view.frame is None:
+        # A capture is one view: every object's grasps are affordable, so only pairs whose object can be
+        # picked are drawn (real captures often have few graspable objects among many).
+        pairs = [(a, b) for a, b in pairs if cache.grasps(f.index[a])]
+        if not pairs:
+            notes.append("trajectory: no collision-free grasp of the object to move")
     out: list[Item] = []
     for p in rng.permutation(len(pairs))[: 3 * cfg.max_trajectory]:
         if len(out) >= cfg.max_trajectory:
