@@ -73,3 +73,15 @@ def test_path_ends_over_the_objects_centres(real_root):
             c = transform_points(T_wc, centres[oid][None])[0]
             worst.append((float(np.linalg.norm(end[:2] - c[:2])), oid))
     assert max(worst)[0] <= MAX_END_M, sorted(worst)[-3:]
+
+
+def test_ask_without_mask_asks_every_type_the_facts_allow(real_root, tmp_path):
+    """`ask` on the GraspNet frame with mask.png hidden: pose, grasp, trajectory (among the few objects that
+    can be picked; none were asked before), spatial and depth questions, naming objects by what the image
+    shows, never by number (no object's every grasp is blocked there: no rearrangement)."""
+    from bopask.qa.ask import AskConfig, ask
+    from helpers_real import hidden_copy
+
+    recs = ask(AskConfig(hidden_copy(real_root / "graspnet1b_kinect" / "example_0000", tmp_path / "cap")))
+    assert {r["type"] for r in recs} >= {"pose", "grasp", "trajectory", "spatial", "depth"}
+    assert all("object 1" not in r["question"] and "number" not in r["question"] for r in recs)
