@@ -13,8 +13,8 @@ temporary `git worktree` when git can make one).
   RANSAC at 2.5 σ of the sensor's noise at that range on the table pixels, then Tukey IRLS; ClearGrasp on
   its opaque ground-truth depth);
 - plan: horizontal distance of the path ends to the objects' centres (GraspNet-1Billion's 6D poses);
-- segmentation: share of the masked captures' objects that the mask-free segmentation (mask.png hidden)
-  finds with mask IoU ≥ 0.5.
+- segment: mask-free segmentation run with mask.png hidden: instances of mask.png found with mask IoU ≥ 0.5
+  (best-overlapping segment), and the CPU seconds of one segmentation (plane fit included).
 
 Truths never use the code under test, except the world frame that turns the GT centres horizontal and the
 2 cm band that picks the table pixels for the careful refit where no hand-checked region is drawn.
@@ -27,6 +27,8 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +41,6 @@ from tests.helpers_real import (
     core_world,
     extents,
     frames,
-    hidden_copy,
     masked_instances,
     min_area_rect,
     transparent_capture,
@@ -54,25 +55,31 @@ BEFORE = "86fbe5c"
 
 def measure(root: Path = REAL) -> dict:
     """Figures per source (dict of dicts, JSON-able) of the code on the path (see the module docstring)."""
-    from bopask.commands.grasps import GraspsConfig, grasps
-    from bopask.commands.plan import PlanCommandConfig, plan_command
     from bopask.errors import BopaskError
     from bopask.geometry import backproject, transform_points
     from bopask.io.capture import load_capture
     from bopask.perception.cloud import estimate_normals
+
+    try:
+        from bopask.grasp.run import GraspsConfig, grasps
+        from bopask.plan.run import PlanCommandConfig, plan_command
+    except ImportError:  # the code before issue 14 kept them in its commands
+        from bopask.commands.grasps import GraspsConfig, grasps
+        from bopask.commands.plan import PlanCommandConfig, plan_command
     from bopask.world.capture import capture_layout
 
-    try:  # mask-free segmentation (issue 14): absent from the code before it
+    try:
         from bopask.world.unmasked import segment_capture
-    except ImportError:
+    except ImportError:  # the code before issue 14 had no mask-free segmentation
         segment_capture = None
+
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     acc: dict[str, dict[str, list]] = {}
     tmp = Path(tempfile.mkdtemp(prefix="bench_real_"))
     for source, folder in frames(root):
-        a = acc.setdefault(source, {k: [] for k in ("up_deg", "height_mm", "truth", "graspable", "grasped",
-                                                     "contacts", "ext_err_m", "plan_m", "seg_iou", "transparent",
-                                                     "errors")})
+        a = acc.setdefault(source, {k: [] for k in ("up_deg", "height_mm", "graspable", "grasped", "contacts",
+                                                     "ext_err_m", "plan_m", "transparent", "errors", "truth",
+                                                     "seg_iou", "seg_cpu_s")})
         cap = load_capture(folder)
         try:
             layout = capture_layout(cap)
@@ -86,8 +93,10 @@ def measure(root: Path = REAL) -> dict:
         a["truth"].append(how)
         inst = masked_instances(cap)
         if inst and segment_capture is not None:
-            seg = segment_capture(load_capture(hidden_copy(folder, tmp / "hidden" / source / folder.name)))
-            a["seg_iou"] += [best_iou(m, seg.instance_mask) for _, m in inst]
+            t0 = time.process_time()
+            seg = segment_capture(replace(cap, instance_mask=None)).instance_mask
+            a["seg_cpu_s"].append(time.process_time() - t0)
+            a["seg_iou"] += [best_iou(m, seg) for _, m in inst]
         if inst:
             res = grasps(GraspsConfig(folder, top=5))
             by_id = {o["id"]: o for o in res["objects"]}
@@ -152,11 +161,13 @@ def summary(acc: dict) -> dict[str, dict[str, str]]:
              if a["ext_err_m"] else "-",
              "plan end [cm] max/med": f"{100 * max(a['plan_m']):.1f} / {100 * np.median(a['plan_m']):.1f}"
              if a["plan_m"] else "-",
-             "segmented IoU>=0.5": f"{sum(v >= 0.5 for v in a['seg_iou'])}/{len(a['seg_iou'])}"
-             if a["seg_iou"] else "-",
              "transparent flagged": f"{sum(a['transparent'])}/{len(a['transparent'])}" if a["transparent"] else "-",
+             "mask-free IoU>=0.5": f"{sum(np.asarray(a.get('seg_iou', [])) >= 0.5)}/{len(a['seg_iou'])}"
+             if a.get("seg_iou") else "-",
+             "segment CPU [s] max/med": f"{max(a['seg_cpu_s']):.1f} / {np.median(a['seg_cpu_s']):.1f}"
+             if a.get("seg_cpu_s") else "-",
              "world truth": ", ".join(f"{a['truth'].count(k)} {k}" for k in sorted(set(a["truth"])))
-             if a["truth"] else "-"}
+             if a.get("truth") else "-"}
         if a["errors"]:
             r["errors"] = "; ".join(a["errors"])
         out[s] = r

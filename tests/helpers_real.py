@@ -210,6 +210,13 @@ def contact_ok(c_cam: np.ndarray, axis: np.ndarray, core_pts: np.ndarray, core_n
     return bool(above and behind)
 
 
+def best_iou(truth: np.ndarray, seg: np.ndarray) -> float:
+    """Mask IoU of a true instance truth (H, W) bool with the segment of seg (H, W) int ids (0 = background)
+    that overlaps it best (0 when none does)."""
+    ids = [i for i in np.unique(seg[truth]) if i != 0]
+    return max(((truth & (seg == i)).sum() / (truth | (seg == i)).sum() for i in ids), default=0.0)
+
+
 def masked_instances(cap) -> list[tuple[int, np.ndarray]]:
     from bopask.perception.masks import instance_masks
 
@@ -250,9 +257,3 @@ def hidden_copy(src: Path, dst: Path) -> Path:
         if (src / name).is_file():
             shutil.copy(src / name, dst / name)
     return dst
-
-
-def best_iou(truth: np.ndarray, seg: np.ndarray) -> float:
-    """Mask IoU of a true instance (H, W) bool with its best-matching segment of an id image seg (H, W)."""
-    ids = [i for i in np.unique(seg) if i != 0]
-    return max(((truth & (seg == i)).sum() / (truth | (seg == i)).sum() for i in ids), default=0.0)

@@ -58,7 +58,7 @@ def test_world_is_the_same_bytes_in_two_processes(real_root):
 def test_path_ends_over_the_objects_centres(real_root):
     """`plan` between GraspNet-1Billion's objects (each to the next, in a ring): both ends of every path lie
     within 2 cm (horizontally) of the objects' centres from their 6D poses (measured worst 1.3 cm)."""
-    from bopask.commands.plan import PlanCommandConfig, plan_command
+    from bopask.plan.run import PlanCommandConfig, plan_command
 
     folder = real_root / "graspnet1b_kinect" / "example_0000"
     centres = {o["id"]: np.asarray(o["t"]) for o in json.loads((folder / "gt.json").read_text())["objects"]}

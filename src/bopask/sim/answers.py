@@ -15,6 +15,7 @@ from bopask.answers.records import iter_records
 from bopask.errors import InputError
 from bopask.grasp.api import object_grasps
 from bopask.grasp.gripper import FRANKA_HAND
+from bopask.grasp.lift import lift_grasp_on_object
 from bopask.grasp.types import Grasp
 from bopask.io.bop import BopDataset
 from bopask.progress import Progress
@@ -22,7 +23,7 @@ from bopask.qa.config import GenerateConfig
 from bopask.scene import Layout, View
 from bopask.sim.build import build_scene
 from bopask.sim.config import SimConfig
-from bopask.sim.lift import lift_grasp_on_object, lift_path
+from bopask.sim.lift import lift_path
 from bopask.sim.place import PlaceTrial, pick_and_place, plan_carry
 from bopask.sim.scene import SimScene
 from bopask.sim.trial import grasp_trial
@@ -226,10 +227,10 @@ def execute_answers(out: Path, answers: dict[str, str], bop_root: Path | None = 
 
 def carry(scene: SimScene, index: int, grasps: list[Grasp], path_world: np.ndarray, goal_index: int) -> PlaceTrial:
     """A pick-and-place of object `index` along path_world (N, 3) [m], set down at its end, to be beside
-    or on object `goal_index`, with the grasp and arm posture `bopask.sim.place.plan_carry` picks from
+    or on object `goal_index`, with the grasp, arm posture and set-down spot `bopask.sim.place.plan_carry` picks from
     `grasps` (non-empty)."""
-    g, posture = plan_carry(scene, index, grasps, path_world)
-    return pick_and_place(scene, index, g, path_world, posture=posture, goal_index=goal_index)
+    c = plan_carry(scene, index, grasps, path_world)
+    return pick_and_place(scene, index, c.grasp, path_world, posture=c.posture, goal_index=goal_index, spot=c.spot)
 
 
 def summarize_answers(outcomes: list[AnswerOutcome]) -> dict:

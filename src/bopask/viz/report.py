@@ -1,15 +1,15 @@
 """`write_report`: OUT/report/index.html (offline, self-contained) plus overlay thumbnails under it.
 
 Reads only OUT (records, manifest, images) and, optionally, a predictions JSONL scored with
-`bopask.score`. The gallery is a capped, seeded sample per type, so the same inputs write the
-same files.
+`bopask.score` and the per-sample outcomes of executing them (`bopask simulate predictions --per-sample`).
+The gallery is a capped, seeded sample per type, so the same inputs write the same files.
 """
 
 from __future__ import annotations
 
 import os
 import shutil
-from collections.abc import Collection, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -46,8 +46,9 @@ PASS_RULES = {"pose": ("iou", 50.0), "grasp": ("sr", 100.0), "trajectory": ("sr"
 @dataclass(frozen=True)
 class ReportConfig:
     """out: a dataset folder written by `generate` (holds qa/*.jsonl). predictions: JSONL of
-    {"id", "prediction"} to score and show. per_type: gallery samples per type; worst: worst cases per
-    type; thumb_px: longest side of a thumbnail [px]; seed: the gallery's sample; coords: the
+    {"id", "prediction"} to score and show. executed: the per-sample outcomes of executing answers in
+    simulation (`simulate predictions --per-sample`). per_type: gallery samples per type; worst: worst
+    cases per type; thumb_px: longest side of a thumbnail [px]; seed: the gallery's sample; coords: the
     predictions' coordinate dialect (None: as each question asked)."""
 
     out: Path = argument("dataset folder written by `bopask generate` (holds qa/)")
@@ -55,6 +56,8 @@ class ReportConfig:
     per_type: int = option(12, "gallery samples per question type")
     worst: int = option(6, "worst cases shown per type (with --predictions)")
     coords: str | None = option(None, "coordinate dialect of the predictions (default: as asked)")
+    executed: Path | None = option(None, "JSONL written by `bopask simulate predictions --per-sample`: each "
+                                         "card's executed outcome and the execution rate per type")
     seed: int = option(0, "seed of the gallery's sample")
     thumb_px: int = 640
     progress: bool = True  # on stderr: images drawn, rate, time left
@@ -67,6 +70,8 @@ class ReportConfig:
             raise InputError("not a manifest written by `bopask generate` (must be a JSON object)", manifest)
         if self.coords is not None and self.coords not in DIALECTS:
             raise InputError(f"unknown --coords {self.coords!r}; choose one of: {', '.join(DIALECTS)}")
+        if self.executed is not None and not Path(self.executed).is_file():
+            raise InputError("file not found (--executed: a `simulate predictions --per-sample` file)", self.executed)
         for name in ("per_type", "worst"):
             if getattr(self, name) < 0:
                 raise InputError(f"--{name.replace('_', '-')} must be at least 0, got {getattr(self, name)}")
@@ -86,20 +91,49 @@ def gallery_ids(ids_by_type: Mapping[str, Sequence[str]], per_type: int, seed: i
     return out
 
 
-def select_gallery(records: Sequence[Mapping], per_type: int, seed: int) -> list[Mapping]:
-    """The records `gallery_ids` draws from `records`, in its order."""
-    by_id = {r["id"]: r for r in records}
-    ids: dict[str, list[str]] = {}
-    for r in records:
-        ids.setdefault(r["type"], []).append(r["id"])
-    return [by_id[i] for i in gallery_ids(ids, per_type, seed)]
+class GalleryDraw:
+    """`gallery_ids` of a record stream without holding every id: `noting` counts each type's records and sees
+    whether their ids come in sorted order (as `generate` writes them), so that the ranks `gallery_ids` draws
+    are stream positions, which `ids` picks in one more pass; a type whose ids came unsorted has them all
+    collected in that pass, and sorted, as `gallery_ids` does."""
 
+    def __init__(self, per_type: int, seed: int) -> None:
+        self.per_type, self.seed = per_type, seed
+        self.n: dict[str, int] = {}
+        self.last: dict[str, str] = {}
+        self.unsorted: set[str] = set()
 
-def _noting_ids(records: Iterator[dict], ids_by_type: dict[str, list[str]]) -> Iterator[dict]:
-    """The records as they come, each one's id noted under its type meanwhile."""
-    for r in records:
-        ids_by_type.setdefault(r["type"], []).append(r["id"])
-        yield r
+    def noting(self, records: Iterable[dict]) -> Iterator[dict]:
+        """The records as they come, each counted under its type meanwhile."""
+        for r in records:
+            t, rid = r["type"], r["id"]
+            self.n[t] = self.n.get(t, 0) + 1
+            if t in self.last and not self.last[t] < rid:
+                self.unsorted.add(t)
+            self.last[t] = rid
+            yield r
+
+    def ids(self, records: Callable[[], Iterable[Mapping]]) -> list[str]:
+        """The ids `gallery_ids` would draw from every id `noting` saw; records: a new pass over the same stream."""
+        rng = np.random.default_rng(self.seed)
+        kinds = [t for t in QA_TYPES if self.n.get(t)] + sorted(t for t in self.n if t not in QA_TYPES)
+        picks = {k: np.sort(rng.choice(self.n[k], size=min(self.per_type, self.n[k]), replace=False)).tolist()
+                 for k in kinds}
+        at = {k: set(p) for k, p in picks.items() if k not in self.unsorted}
+        pools: dict[str, list[str]] = {k: [] for k in kinds if k in self.unsorted}
+        found: dict[tuple[str, int], str] = {}
+        pos = dict.fromkeys(at, 0)
+        for r in records() if kinds else ():
+            t = r["type"]
+            if t in pools:
+                pools[t].append(r["id"])
+            elif t in at:
+                if pos[t] in at[t]:
+                    found[(t, pos[t])] = r["id"]
+                pos[t] += 1
+        for pool in pools.values():
+            pool.sort()
+        return [pools[k][i] if k in pools else found[(k, i)] for k in kinds for i in picks[k]]
 
 
 def frame_anchors(records: Iterable[Mapping]) -> dict[str, dict[int, tuple[float, float]]]:
@@ -195,6 +229,41 @@ def score_for_report(out: Path, predictions: Path, report_dir: Path, coords: str
     return ScoredPredictions(metrics, worst_ids, rows, texts)
 
 
+@dataclass(frozen=True)
+class ExecutedOutcomes:
+    """Answers executed in simulation (`bopask simulate predictions --per-sample` rows): per type how many
+    were executed and how many succeeded, and the outcome text of the records the page shows."""
+
+    counts: Mapping[str, tuple[int, int]]  # {type: (executed, succeeded)}; not liftable counts as failed
+    outcomes: Mapping[str, str]  # {record id: "success" | "failed: <reason>" | "not executed: <reason>"}
+
+
+def outcome_text(row: Mapping) -> str:
+    """One `simulate predictions --per-sample` row as a card shows it."""
+    if row["success"]:
+        return "success"
+    return f"{'failed' if row['valid'] else 'not executed'}: {row.get('reason') or 'unknown'}"
+
+
+def read_executed(path: Path, keep: Collection[str] | None = None) -> ExecutedOutcomes:
+    """Stream a `simulate predictions --per-sample` file: the counts per type of every row and the outcome
+    texts of the ids in `keep` (None: every id). A row without id, type, valid and success is bad input."""
+    from bopask.answers.records import iter_jsonl
+
+    counts: dict[str, list[int]] = {}
+    outcomes: dict[str, str] = {}
+    for n, row in iter_jsonl(Path(path)):
+        if not isinstance(row, dict) or not {"id", "type", "valid", "success"} <= row.keys():
+            raise InputError(f"line {n}: not a `simulate predictions --per-sample` row "
+                             "(needs id, type, valid, success)", path)
+        c = counts.setdefault(str(row["type"]), [0, 0])
+        c[0] += 1
+        c[1] += bool(row["success"])
+        if keep is None or row["id"] in keep:
+            outcomes[str(row["id"])] = outcome_text(row)
+    return ExecutedOutcomes({t: (a, b) for t, (a, b) in counts.items()}, outcomes)
+
+
 def _prediction_overlay(row: Mapping | None) -> tuple[np.ndarray | None, bool | None]:
     """What to draw of a per-sample row: points (N, 2) [px] or a yes/no label."""
     if row is None or row["parsed"] is None:
@@ -257,13 +326,14 @@ def _overlay_file(cfg: ReportConfig, record: Mapping, anchors: Mapping, dest: Pa
     return f"{THUMB_DIR}/{name}"
 
 
-def _card(record: Mapping, image_rel: str, **extra) -> Card:
+def _card(record: Mapping, image_rel: str, executed: ExecutedOutcomes | None = None, **extra) -> Card:
     return Card(id=record["id"], type=record["type"], scene=scene_key(record), answer_class=answer_class(record),
-                image_rel=image_rel, question=record["question"], answer=record["answer"], **extra)
+                image_rel=image_rel, question=record["question"], answer=record["answer"],
+                executed=None if executed is None else executed.outcomes.get(record["id"]), **extra)
 
 
 def _scored_card(cfg: ReportConfig, record: Mapping, scored: ScoredPredictions, anchors: Mapping, dest: Path,
-                 beside_truth: bool) -> Card:
+                 beside_truth: bool, executed: ExecutedOutcomes | None = None) -> Card:
     """A card with the prediction drawn over the truth (and, when beside_truth, the truth alone next to it).
     An answer that could not be read draws nothing of the model: its image says so instead."""
     row = scored.rows.get(record["id"])
@@ -272,7 +342,7 @@ def _scored_card(cfg: ReportConfig, record: Mapping, scored: ScoredPredictions, 
     metrics = {k: v for k, v in (row or {}).items()
                if k not in ("id", "type", "valid", "parsed", "parsed_published") and v is not None}
     text = scored.texts.get(record["id"])
-    common = dict(prediction=None if text is None else str(text), metrics=metrics, result=result)
+    common = dict(prediction=None if text is None else str(text), metrics=metrics, result=result, executed=executed)
     note = NO_ANSWER if result == "invalid" else None
     if not beside_truth:
         return _card(record, _overlay_file(cfg, record, anchors, dest, "_pred", pts, label, note=note), **common)
@@ -307,22 +377,23 @@ def write_report(cfg: ReportConfig) -> Path:
 def _build_report(cfg: ReportConfig, report_dir: Path) -> None:
     """Write index.html, its thumbnails and (with predictions) the per-sample scores into report_dir.
 
-    The records are streamed three times: for the statistics (and every id), for the records the page
-    shows, for the object anchors of their frames; only what the page shows is kept."""
+    The records are streamed four times: for the statistics (and the count of each type), for the gallery's
+    ids, for the records the page shows, for the object anchors of their frames; only what the page shows is
+    kept."""
     out = Path(cfg.out)
     manifest = read_json(out / "manifest.json") if (out / "manifest.json").is_file() else {}
-    ids_by_type: dict[str, list[str]] = {}
-    stats = dataset_stats(_noting_ids(iter_records(out), ids_by_type))
+    draw = GalleryDraw(cfg.per_type, cfg.seed)
+    stats = dataset_stats(draw.noting(iter_records(out)))
     img_dir = report_dir / THUMB_DIR
     img_dir.mkdir(parents=True)
-    shown = gallery_ids(ids_by_type, cfg.per_type, cfg.seed)
-    del ids_by_type
+    shown = draw.ids(lambda: iter_records(out))
     scored = None if cfg.predictions is None else score_for_report(out, cfg.predictions, report_dir, cfg.coords,
                                                                    keep=set(shown), worst=cfg.worst)
     if scored is not None:  # where the per-sample file will be once the folder is in place
         scored = replace(scored, metrics={**scored.metrics, "per_sample": str(out / REPORT_DIR / PER_SAMPLE_FILE)})
     worst_ids = {} if scored is None else scored.worst
     wanted = set(shown).union(*worst_ids.values())
+    executed = None if cfg.executed is None else read_executed(Path(cfg.executed), keep=wanted)
     by_id = {r["id"]: r for r in iter_records(out) if r["id"] in wanted}
     frames = {frame_key(r) for r in by_id.values()}
     anchors = frame_anchors(r for r in iter_records(out) if frame_key(r) in frames)
@@ -330,9 +401,9 @@ def _build_report(cfg: ReportConfig, report_dir: Path) -> None:
     with Progress(len(shown) + sum(map(len, worst_ids.values())), "report", "card", enabled=cfg.progress) as bar:
         for r in (by_id[i] for i in shown):
             if scored is None:
-                gallery.append(_card(r, _overlay_file(cfg, r, anchors, img_dir, "")))
+                gallery.append(_card(r, _overlay_file(cfg, r, anchors, img_dir, ""), executed))
             else:
-                gallery.append(_scored_card(cfg, r, scored, anchors, img_dir, beside_truth=False))
+                gallery.append(_scored_card(cfg, r, scored, anchors, img_dir, beside_truth=False, executed=executed))
             bar.update()
         worst = None
         if scored is not None:
@@ -340,9 +411,11 @@ def _build_report(cfg: ReportConfig, report_dir: Path) -> None:
             for t, ids in worst_ids.items():
                 worst[t] = []
                 for i in ids:
-                    worst[t].append(_scored_card(cfg, by_id[i], scored, anchors, img_dir, beside_truth=True))
+                    worst[t].append(_scored_card(cfg, by_id[i], scored, anchors, img_dir, beside_truth=True,
+                                                 executed=executed))
                     bar.update()
     page = ReportPage(title=f"bopask report — {out.resolve().name}", summary=stats.summary(), manifest=manifest, plots=dataset_plots(stats),
                       gallery=gallery, scores=None if scored is None else scored.metrics, worst=worst,
+                      executed=None if executed is None else executed.counts,
                       sample=f"a seeded sample of up to {cfg.per_type} per type, of {stats.n_records} records")
     (report_dir / "index.html").write_text(render_page(page), encoding="utf-8")
