@@ -76,12 +76,13 @@ def test_path_ends_over_the_objects_centres(real_root):
 
 
 def test_ask_without_mask_asks_every_type_the_facts_allow(real_root, tmp_path):
-    """`ask` on the GraspNet frame with mask.png hidden: pose, grasp, trajectory (among the few objects that
-    can be picked; none were asked before), spatial and depth questions, naming objects by what the image
-    shows, never by number (no object's every grasp is blocked there: no rearrangement)."""
+    """`ask` on the GraspNet frame with mask.png hidden: pose, trajectory (among the few objects that can be
+    picked; none were asked before), spatial and depth questions, naming objects by what the image shows,
+    never by number (grasp questions need a top grasp whose image points are inside the image: the grasp
+    code's; no object's every grasp is blocked there: no rearrangement)."""
     from bopask.qa.ask import AskConfig, ask
     from helpers_real import hidden_copy
 
     recs = ask(AskConfig(hidden_copy(real_root / "graspnet1b_kinect" / "example_0000", tmp_path / "cap")))
-    assert {r["type"] for r in recs} >= {"pose", "grasp", "trajectory", "spatial", "depth"}
+    assert {r["type"] for r in recs} >= {"pose", "trajectory", "spatial", "depth"}
     assert all("object 1" not in r["question"] and "number" not in r["question"] for r in recs)
