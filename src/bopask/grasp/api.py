@@ -8,6 +8,7 @@ a single-view completion of the hidden side (`single_view`). World frame z-up, t
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
+from functools import partial
 
 import numpy as np
 import trimesh
@@ -19,7 +20,7 @@ from bopask.grasp.collision import box_hits, crop_near, gripper_reach_m, lowest_
 from bopask.grasp.gripper import FRANKA_HAND, Gripper, gripper_boxes
 from bopask.grasp.nms import nms, suppressed
 from bopask.grasp.sampler import GraspSet, SamplerParams, edge_flags, sample_grasps
-from bopask.grasp.single_view import ObjectCloud, complete_object
+from bopask.grasp.single_view import ObjectCloud, complete_object, seen_empty
 from bopask.grasp.types import Grasp
 from bopask.io.models import ObjectModel
 from bopask.plan.shadow import shadow_points
@@ -95,6 +96,31 @@ def _viewpoint(layout: Layout) -> np.ndarray | None:
     return layout.views[0].T_world_from_cam[:3, 3] if layout.views else None
 
 
+def _trusted_depth(layout: Layout, obj: SceneObject) -> np.ndarray:
+    """The capture's depth (H, W) [m] with a capture object's mask border (the mask grown by 2 px, less its core
+    eroded by `border_px`) given its core's nearest pixel's depth: border pixels mix the object with what is
+    behind it, so a hidden point is checked against the object's own trusted surface there."""
+    from scipy import ndimage
+
+    from bopask.perception.cloud import border_px, flying_pixels, valid_depth
+
+    depth = layout.capture.depth_m
+    if obj.points_world is None or len(obj.points_world) == 0:
+        return depth
+    view = layout.views[0]
+    mask = layout.capture.instance_mask == obj.obj_id
+    z = float(np.median(transform_points(view.T_cam_from_world, obj.points_world)[:, 2]))
+    core = ndimage.binary_erosion(mask, iterations=border_px(z, float(view.K[0, 0]), np.inf))
+    core &= valid_depth(depth) & ~flying_pixels(depth)
+    if not core.any():
+        return depth
+    band = ndimage.binary_dilation(mask, iterations=2) & ~core
+    _, (iv, iu) = ndimage.distance_transform_edt(~core, return_indices=True)
+    out = depth.copy()
+    out[band] = depth[iv[band], iu[band]]
+    return out
+
+
 def _capture_cloud(layout: Layout, obj: SceneObject, cache: GraspCache) -> ObjectCloud:
     """Observed + completed cloud of a mesh-less object, cached per layout and object key."""
     clouds = cache.layout(layout).clouds
@@ -102,7 +128,11 @@ def _capture_cloud(layout: Layout, obj: SceneObject, cache: GraspCache) -> Objec
         vp = _viewpoint(layout)
         if vp is None:
             vp = obj.points_world.mean(0) + [0, 0, 1.0]  # no view: assume a camera above
-        clouds[obj.key] = complete_object(obj.points_world, vp)
+        carve = None
+        if layout.views and layout.capture is not None and layout.capture.depth_m is not None:
+            carve = partial(seen_empty, depth_m=_trusted_depth(layout, obj), K=layout.views[0].K,
+                            T_cam_from_world=layout.views[0].T_cam_from_world)
+        clouds[obj.key] = complete_object(obj.points_world, vp, seen_empty_fn=carve)
     return clouds[obj.key]
 
 
@@ -137,7 +167,7 @@ def _local_grasps(layout: Layout, obj: SceneObject, gripper: Gripper, cfg: Grasp
     edge = edge_flags(cloud.points, cloud.normals, EDGE_RADIUS_M, EDGE_ANGLE_DEG)
     supported = np.ones(len(cloud.points), bool) if cloud.supported is None else cloud.supported
     gs = sample_grasps(cloud.points, cloud.normals, gripper, params, np.random.default_rng([cfg.seed, obj.obj_id]),
-                       pair_points=~edge & supported, edge_points=edge)
+                       pair_points=~edge & supported, edge_points=edge, floor_z_m=cfg.table_clearance_m)
     # A finger closing on a guessed wall that no measurement pins down may close on nothing.
     near = cKDTree(cloud.points).query(gs.contacts.reshape(-1, 3))[1].reshape(-1, 2) if len(gs) else np.zeros((0, 2), int)
     return gs.take(np.flatnonzero(supported[near].all(1)))
@@ -233,7 +263,8 @@ def _obstacle_tree(layout: Layout, obj: SceneObject, cfg: GraspConfig, cache: Gr
         cloud = _capture_cloud(layout, obj, cache)
         pts = cloud.points
         vp = _viewpoint(layout)
-        guessed = cloud.supported is not None and not cloud.supported.all()  # a fitted axis needs no shadow
+        # A prism's hidden back is a guess, measured support or not; a fitted axis needs no shadow.
+        guessed = cloud.primitive == "prism" or (cloud.supported is not None and not cloud.supported.all())
         if guessed and vp is not None and obj.points_world is not None and len(obj.points_world):
             extent = min(float(np.ptp(pts[:, :2], axis=0).max()), cfg.shadow_m) if len(pts) else cfg.shadow_m
             shadow = shadow_points(obj.points_world, vp, extent, SHADOW_STEP_M)
@@ -326,7 +357,35 @@ def _scene_cloud_hits(layout: Layout, obj_index: int, T: np.ndarray, width_m: np
         tree = _cloud_tree(layout, obj, cache)[1]
         if tree is not None:
             pts = pts[tree.query(pts)[0] > OWN_POINTS_M]
+        band = _silhouette_band(layout, obj, cache)
+        if band is not None and len(pts):
+            uv = np.round(layout.views[0].project_world(pts))
+            H, W = band.shape
+            inside = np.all(np.isfinite(uv), axis=1) & (uv[:, 0] >= 0) & (uv[:, 0] < W) & (uv[:, 1] >= 0) & (uv[:, 1] < H)
+            own = np.zeros(len(pts), bool)
+            own[inside] = band[uv[inside, 1].astype(int), uv[inside, 0].astype(int)]
+            pts = pts[~own]
     return box_hits(T, gripper.opening_m(width_m), pts, gripper).any(1)
+
+
+def _silhouette_band(layout: Layout, obj: SceneObject, cache: GraspCache) -> np.ndarray | None:
+    """(H, W) bool: a capture object's mask grown by twice the border its robust cloud drops (`border_px`
+    at its range): there real depth mixes the object with what lies behind it (masks a few pixels off, depth
+    smoothed across the edge), so scene points there are the object's smeared edge, not an obstacle. None
+    without a capture's instance mask. Cached per layout."""
+    from scipy import ndimage
+
+    from bopask.perception.cloud import border_px
+
+    if layout.capture is None or not layout.views or obj.points_world is None or len(obj.points_world) == 0:
+        return None
+    bands = cache.layout(layout).silhouette_bands
+    if obj.key not in bands:
+        view = layout.views[0]
+        z = float(np.median(transform_points(view.T_cam_from_world, obj.points_world)[:, 2]))
+        r = 2 * border_px(z, float(view.K[0, 0]), np.inf)
+        bands[obj.key] = ndimage.binary_dilation(layout.capture.instance_mask == obj.obj_id, iterations=r)
+    return bands[obj.key]
 
 
 def unreliable_depth(layout: Layout, obj_index: int) -> str | None:

@@ -34,6 +34,7 @@ class LayoutGraspCache:
     sets: dict[tuple, object] = field(default_factory=dict)  # scored / NMS'ed grasp sets per object, pose, config
     cloud_trees: dict[tuple[int, int], tuple[np.ndarray, cKDTree | None]] = field(default_factory=dict)
     obstacle_trees: dict[tuple[int, int], tuple[np.ndarray, cKDTree | None]] = field(default_factory=dict)
+    silhouette_bands: dict[tuple[int, int], np.ndarray] = field(default_factory=dict)  # capture objects' mask edges
     scene_tree: cKDTree | None = None  # over Layout.scene_points_world
 
 

@@ -117,6 +117,6 @@ def capture_layout(capture: Capture, seed: int = 0, cfg: PlaneConfig | None = No
     scene_cam = voxel_down(depth_to_cloud(capture.depth_m, capture.K)[0], VOXEL_M)
     view = View(0, capture.K, capture.width, capture.height, T_wc, gt_idx_of, None)
     inputs = CaptureInputs(capture.path.resolve().name, capture.depth_path, capture.mask_source,
-                           capture.instance_mask, skipped, depth_info, unreliable)
+                           capture.instance_mask, skipped, depth_info, unreliable, capture.depth_m)
     return Layout(f"capture/{capture.path.name}", objects, [view], transform_points(T_wc, scene_cam),
                   est.source, world_fit=est, capture=inputs)
