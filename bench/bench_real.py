@@ -9,15 +9,16 @@ temporary `git worktree` when git can make one).
   that core's surface inside the mask) with the measured normal there within 35° of the closing axis;
   transparent objects (ClearGrasp, the union mask split into its parts) flagged and not grasped;
 - clouds: worst and median |extent − core extent| (core points on the table left out) of the object clouds (min-area box on the table, height);
-- world: up-vector error [deg] and camera-height error [mm] against a careful plane fit (RANSAC at 2.5 σ of
-  the sensor's noise at that range on the table pixels, then least squares on its inliers, ClearGrasp on
+- world: up-vector error [deg] and camera-height error [mm] against the table plane: of a hand-checked table
+  region (tests/data/real_table_regions.json: ucn_demo, which has no masks), else a careful refit (seeded
+  RANSAC at 2.5 σ of the sensor's noise at that range on the table pixels, then Tukey IRLS; ClearGrasp on
   its opaque ground-truth depth);
 - plan: horizontal distance of the path ends to the objects' centres (GraspNet-1Billion's 6D poses);
 - segment: mask-free segmentation run with mask.png hidden: instances of mask.png found with mask IoU ≥ 0.5
   (best-overlapping segment), and the CPU seconds of one segmentation (plane fit included).
 
 Truths never use the code under test, except the world frame that turns the GT centres horizontal and the
-2 cm band that picks the table pixels for the careful fit (the fit itself is independent).
+2 cm band that picks the table pixels for the careful refit where no hand-checked region is drawn.
 """
 
 from __future__ import annotations
@@ -32,12 +33,9 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from scipy import ndimage
 from tests.helpers_real import (
     MIN_CORE_PX,
-    angle_deg,
     best_iou,
-    careful_table_fit,
     core_mask,
     core_world,
     extents,
@@ -46,6 +44,7 @@ from tests.helpers_real import (
     masked_instances,
     min_area_rect,
     transparent_capture,
+    world_error,
 )
 
 REPO = Path(__file__).resolve().parents[1]
@@ -57,8 +56,9 @@ BEFORE = "86fbe5c"
 def measure(root: Path = REAL) -> dict:
     """Figures per source (dict of dicts, JSON-able) of the code on the path (see the module docstring)."""
     from bopask.errors import BopaskError
-    from bopask.geometry import invert_T, transform_points
+    from bopask.geometry import transform_points
     from bopask.io.capture import load_capture
+
     try:
         from bopask.grasp.run import GraspsConfig, grasps
         from bopask.plan.run import PlanCommandConfig, plan_command
@@ -77,33 +77,19 @@ def measure(root: Path = REAL) -> dict:
     tmp = Path(tempfile.mkdtemp(prefix="bench_real_"))
     for source, folder in frames(root):
         a = acc.setdefault(source, {k: [] for k in ("up_deg", "height_mm", "graspable", "grasped", "contacts",
-                                                     "ext_err_m", "plan_m", "transparent", "errors",
+                                                     "ext_err_m", "plan_m", "transparent", "errors", "truth",
                                                      "seg_iou", "seg_cpu_s")})
         cap = load_capture(folder)
-        opaque = folder / "depth_opaque.npy"
-        truth_depth = np.load(opaque).astype(np.float32) if opaque.is_file() else cap.depth_m
-        truth_depth = np.where(np.isfinite(truth_depth) & (truth_depth > 0), truth_depth, 0)
         try:
             layout = capture_layout(cap)
         except BopaskError as e:
             a["errors"].append(f"{folder.name}: {e}")
             continue
         T_wc = np.asarray(layout.views[0].T_world_from_cam)
-        T_cw = invert_T(T_wc)
-        up_est = T_cw[:3, 2]  # world z in the camera frame
-        h_est = float(T_wc[2, 3])
-        excl = np.zeros(cap.depth_m.shape, bool)
-        for name in ("objects_union_mask.png", "transparent_objects_union_mask.png"):
-            if (folder / name).is_file():
-                from PIL import Image
-
-                excl |= np.asarray(Image.open(folder / name)) > 0
-        if cap.instance_mask is not None:
-            excl |= cap.instance_mask > 0
-        excl = ndimage.binary_dilation(excl, iterations=5)
-        n_t, d_t = careful_table_fit(truth_depth, cap.K, up_est, -float(up_est @ T_cw[:3, 3]) + 0.0, excl)
-        a["up_deg"].append(angle_deg(n_t, up_est))
-        a["height_mm"].append(1e3 * abs(d_t - h_est))
+        up_deg, height_m, how, _ = world_error(folder, cap, T_wc)
+        a["up_deg"].append(up_deg)
+        a["height_mm"].append(1e3 * height_m)
+        a["truth"].append(how)
         inst = masked_instances(cap)
         if inst and segment_capture is not None:
             t0 = time.process_time()
@@ -113,7 +99,7 @@ def measure(root: Path = REAL) -> dict:
         if inst:
             res = grasps(GraspsConfig(folder, top=5))
             # The grasp figures take the table from the world frame under test, as the test does (one count).
-            for r in grasp_records(cap, T_wc, up_est, -float(up_est @ T_cw[:3, 3]), res["objects"]):
+            for r in grasp_records(cap, T_wc, T_wc[2, :3], float(T_wc[2, 3]), res["objects"]):
                 a["graspable"].append(int(r["holdable"]))
                 a["grasped"].append(int(r["holdable"] and r["grasps"] > 0))
                 a["contacts"] += [int(p) for p in r["passing"]]
@@ -166,7 +152,9 @@ def summary(acc: dict) -> dict[str, dict[str, str]]:
              "mask-free IoU>=0.5": f"{sum(np.asarray(a.get('seg_iou', [])) >= 0.5)}/{len(a['seg_iou'])}"
              if a.get("seg_iou") else "-",
              "segment CPU [s] max/med": f"{max(a['seg_cpu_s']):.1f} / {np.median(a['seg_cpu_s']):.1f}"
-             if a.get("seg_cpu_s") else "-"}
+             if a.get("seg_cpu_s") else "-",
+             "world truth": ", ".join(f"{a['truth'].count(k)} {k}" for k in sorted(set(a["truth"])))
+             if a.get("truth") else "-"}
         if a["errors"]:
             r["errors"] = "; ".join(a["errors"])
         out[s] = r
