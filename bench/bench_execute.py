@@ -5,7 +5,17 @@ before and after `bopask verify`; and the trials per second. Synthetic scenes (`
 
 Measured on the LM-O sample (12 frames, 47 grasp and 23 trajectory records, seed 0): executed GT
 trajectories 0% (planned 0%) when the carried object was released over the goal object's top, 61% (planned
-65%) with the set-down at a stable spot (`bopask.sim.place.set_down_xy`); grasps unchanged, 77% (planned 81%)."""
+65%) with the set-down at a stable spot (`bopask.sim.place.set_down_xy`).
+Trajectories 91% (21 of 23; planned 91%) once the planner kept the carried object's whole box clear and the
+floating hand chose grasp and spot by dry runs (`bopask.sim.place.plan_carry`: clear approach, a grasp that
+holds through a trial, a clear set-down where the object stands); synthetic 92% (11 of 12). Executed GT
+grasps on LM-O 77% (planned 81%, n=47) → 92% (94%) with grasps executed on the object where it settled
+(`sim.trial.rested_grasp`; the annotated poses sink into or float above the table by up to 2 cm) → 96% (93%,
+n=46) asking only grasps whose whole-pixel points lift back (`grasp.lift.lifts_back`) → 100% (100%, n=45)
+ranking a short lever of the weight about the closing axis higher (`grasp.api.balance_preference`);
+synthetic 100% (100%, n=24). Measured on a machine shared by ~7 jobs (load ~20 on 2 cores): a trajectory
+then took ~80 s of wall time (about 5 s of simulation and up to five grasp trials), so trials per second
+are not comparable across runs."""
 
 from __future__ import annotations
 
