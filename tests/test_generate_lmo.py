@@ -98,6 +98,7 @@ def test_depth_labels_against_gt_translations(lmo_out: Path, lmo_root: Path) -> 
     assert n >= 12
 
 
+@pytest.mark.slow
 def test_all_types_on_the_depth_frame_and_skips_reported(lmo_root: Path, tmp_path: Path) -> None:
     out = tmp_path / "o"
     res = subprocess.run([sys.executable, "-m", "bopask.cli", "generate", str(lmo_root), "--split", "test",

@@ -63,6 +63,7 @@ def test_skip_missing_models_lists_the_dropped_object(tree_without_one_mesh: tup
     assert recs and lost not in asked and asked <= set(_shown(root))
 
 
+@pytest.mark.slow
 def test_object_missing_from_models_info(synth_root: Path, tmp_path: Path) -> None:
     """An obj_id that models_info.json does not list: exit 2 naming that file; skipped with the option."""
     root = tmp_path / "ds"

@@ -88,6 +88,7 @@ def test_closing_matches_reference_synth(synth_root: Path, monkeypatch: pytest.M
     assert counts["ok"] > 1000  # the comparison covers many real grasps
 
 
+@pytest.mark.slow
 def test_closing_matches_reference_lmo(lmo_root: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     calls = [((args[0][::4], args[1][::4], *args[2:]), kw) for args, kw in sampler_inputs(lmo_root, monkeypatch)]
     counts = compare(calls + random_inputs(lmo_root, 256, 1))

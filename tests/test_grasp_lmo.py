@@ -35,6 +35,7 @@ def lmo_layout(lmo_root: Path):
     return lay, truth
 
 
+@pytest.mark.slow
 def test_lmo_frame3_top5_grasps_hold_and_collide_with_nothing(lmo_layout) -> None:
     lay, truth = lmo_layout
     total, missing = summarise(lay, truth, GraspConfig())

@@ -72,6 +72,7 @@ def make_capture(synth_root: Path, dest: Path) -> Path:
     return dest
 
 
+@pytest.mark.slow
 def test_ask_on_a_capture(synth_root: Path, tmp_path: Path, schema_path: Path) -> None:
     cap = make_capture(synth_root, tmp_path / "my_capture")
     res = subprocess.run([sys.executable, "-m", "bopask.cli", "ask", str(cap), "--out", str(tmp_path / "o"), "--json"],

@@ -31,6 +31,7 @@ def endpoint():
         yield url
 
 
+@pytest.mark.slow
 def test_typical_use_on_lmo(lmo_root: Path, tmp_path: Path, endpoint: str) -> None:
     commands = typical_use()
     assert [c[1] for c in commands] == ["info", "generate", "export", "predict", "score", "report"]

@@ -12,6 +12,8 @@ from bopask.perception.cloud import robust_object_cloud
 from bopask.world.capture import capture_world, support_plane_cam
 from helpers_real import core_world, extents, masked_instances, min_area_rect
 
+pytestmark = pytest.mark.slow
+
 SOURCES = ("sixdof_graspnet_demo", "gqcnn_primesense", "graspnet1b_kinect")
 
 

@@ -32,6 +32,7 @@ def _assert_perfect(res: dict, types: set[str]) -> None:
             assert row[m] == PERFECT.get(m, 100.0), (t, m, row[m])  # exactly, not approximately
 
 
+@pytest.mark.slow
 def test_gt_answers_score_perfectly_on_synthetic_scenes(synth_root: Path, tmp_path: Path) -> None:
     out = tmp_path / "qa"
     generate(GenerateConfig(root=synth_root, split="test", out=out, progress=False, dataset_name="synth"))
@@ -42,6 +43,7 @@ def test_gt_answers_score_perfectly_on_synthetic_scenes(synth_root: Path, tmp_pa
                                                          "spatial", "depth"})
 
 
+@pytest.mark.slow
 def test_gt_answers_score_perfectly_on_lmo(lmo_root: Path, tmp_path: Path) -> None:
     out = tmp_path / "qa"
     generate(GenerateConfig(root=lmo_root, split="test", frames=(3,), out=out, progress=False))

@@ -105,6 +105,7 @@ def test_ground_truth_paths_lift_back_to_the_planned_paths(oracle_dataset) -> No
         assert np.abs(path - np.asarray(t["path_world"])).max() < 0.005, r["id"]
 
 
+@pytest.mark.slow
 def test_lifted_ground_truth_executes(oracle_dataset) -> None:
     from bopask.sim.run import simulate_predictions
     from bopask.sim.run_config import SimulatePredictionsConfig
@@ -133,6 +134,7 @@ def _shifted(text: str, rec: dict) -> str:
     return format_answer(rec["type"], pts, size, detect_dialect(rec["question"], size))
 
 
+@pytest.mark.slow
 def test_answers_shifted_40px_fail_more_often_than_the_ground_truth(oracle_dataset) -> None:
     from bopask.sim.answers import execute_answers, summarize_answers
 
@@ -153,6 +155,7 @@ def test_unparsable_answers_are_invalid_and_fail(oracle_dataset) -> None:
     assert all(not o.valid and not o.success and o.planned is None and o.reason == "unparsable" for o in outcomes)
 
 
+@pytest.mark.slow
 def test_verify_keeps_only_labels_that_execute(oracle_dataset, tmp_path, schema_path) -> None:
     import jsonschema
 
