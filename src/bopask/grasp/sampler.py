@@ -15,8 +15,6 @@ from bopask.grasp.force_closure import cone_margin
 from bopask.grasp.frames import frames_around_axes
 from bopask.grasp.gripper import Gripper
 
-FLOOR_LIFT_SLACK_M = 1e-4  # a lifted frame reaches min_depth with this to spare and stops this short of the table's limit
-
 
 @dataclass(frozen=True)
 class SamplerParams:
@@ -110,13 +108,6 @@ def sample_grasps(points: np.ndarray, normals: np.ndarray, gripper: Gripper, par
         room = lowest_z(T, gripper.opening_m(width0), gripper) - floor_z_m
         max_depth = np.where(down > 1e-6, room / np.maximum(down, 1e-6), params.max_depth_m)
         max_depth = np.minimum(params.max_depth_m, max_depth)
-        # Over a low object the table stops the hand before min_depth beyond the pair: lift that frame back
-        # along its approach so that the fingertips end just above the table and the pads close on whatever
-        # of the object lies above them (a pinch near the base); a pair below the tips' floor is dropped.
-        lift = np.where((max_depth >= 0) & (max_depth < params.min_depth_m), params.min_depth_m - max_depth, 0.0)
-        T = T.copy()
-        T[:, :3, 3] -= (lift + np.where(lift > 0, 2 * FLOOR_LIFT_SLACK_M, 0.0))[:, None] * T[:, :3, 2]
-        max_depth = np.where(lift > 0, params.min_depth_m + FLOOR_LIFT_SLACK_M, max_depth)
         keep = np.flatnonzero(max_depth >= params.min_depth_m)
         T, pair, width0, max_depth = T[keep], pair[keep], width0[keep], max_depth[keep]
     cl = close_fingers(T, gripper.opening_m(width0), points, normals, gripper, params.min_depth_m,
