@@ -23,9 +23,10 @@ MASKED = ("sixdof_graspnet_demo", "gqcnn_primesense", "graspnet1b_kinect")
 MISSING = {"sixdof_graspnet_demo": "mustard: side view, its front face fits a circle: completed as a 0.11 m "
                                    "solid of revolution, too wide",
            "gqcnn_primesense": "single_object_1: no antipodal pair on its completed cloud",
-           "graspnet1b_kinect": "5 of 8 without a grasp: banana, lying bottle 62, cup 23 and bottle 39 (all candidates "
-                                "collide with touching neighbours), block 27 (no antipodal pair on its revolution)"}
-FAILING_TOP5 = {"graspnet1b_kinect": "8 of 9 pass (89%): the toy elephant's best grasp has a contact off its surface"}
+           "graspnet1b_kinect": "4 of 8 without a grasp: banana and lying bottle 62 (every candidate meets the "
+                                "table), bottle 39 (all candidates collide with touching neighbours), block 27 (no "
+                                "antipodal pair on its revolution)"}
+FAILING_TOP5: dict[str, str] = {}
 
 
 def _records(real_root, folder):
