@@ -19,7 +19,7 @@ from bopask.sim.ik import ArmIk, IkSolution
 from bopask.sim.komo import KomoIk
 from bopask.sim.motion import along_polyline, cosine_duration_s, cosine_ease
 from bopask.sim.panda import POSTURES
-from bopask.sim.scene import HandDriver, SimScene, Unreachable, posed_vertices
+from bopask.sim.scene import HandDriver, SimScene, Unreachable, highest_top_m
 
 KEY_STEPS = 10  # physics steps between IK keyframes (20 ms at the default 2 ms step)
 REACH_CLEARANCE_M = 0.08  # the hand crosses over to a new pose this high above every object top
@@ -138,14 +138,14 @@ class ArmDriver(HandDriver):
     def _above(self, scene: SimScene, T: np.ndarray, q_at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The pose T raised to the crossing height and its joint angles (from q_at)."""
         T_above = T.copy()
-        T_above[2, 3] = max(T[2, 3], _top_m(scene) + REACH_CLEARANCE_M)
+        T_above[2, 3] = max(T[2, 3], highest_top_m(scene) + REACH_CLEARANCE_M)
         return T_above, self._solve(T_above, q_at).q
 
     def set_pose(self, scene: SimScene, T_world_from_hand: np.ndarray) -> None:
         """Bring the hand to T_world_from_hand (4, 4) (grasp frame; or turned, see `reach_solution`): up
         to REACH_CLEARANCE_M above every object, across in joint space, down in a straight line. Raises
         Unreachable."""
-        safe_z = _top_m(scene) + REACH_CLEARANCE_M
+        safe_z = highest_top_m(scene) + REACH_CLEARANCE_M
         p_now = self.T_target[:3, 3]
         if p_now[2] < safe_z:
             self._line(scene, p_now, np.array([*p_now[:2], safe_z]))
@@ -207,10 +207,3 @@ class ArmDriver(HandDriver):
                     return False
                 q = sol.q
         return True
-
-
-def _top_m(scene: SimScene) -> float:
-    """The highest top [m] of the solid fixtures and the objects now."""
-    tops = [f.top_m for f in scene.fixtures if f.solid]
-    tops += [float(posed_vertices(scene, i)[:, 2].max()) for i in range(len(scene.object_body_ids))]
-    return max(tops, default=0.0)

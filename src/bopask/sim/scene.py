@@ -114,3 +114,10 @@ def posed_vertices(scene: SimScene, index: int) -> np.ndarray:
     model = scene.layout.objects[index].model
     assert model is not None
     return transform_points(body_pose(scene, scene.object_body_ids[index]), model.vertices_m)
+
+
+def highest_top_m(scene: SimScene, skip: int | None = None) -> float:
+    """The highest top [m] (world z) of the solid fixtures and the objects now, leaving out object `skip`."""
+    tops = [f.top_m for f in scene.fixtures if f.solid]
+    tops += [float(posed_vertices(scene, i)[:, 2].max()) for i in range(len(scene.object_body_ids)) if i != skip]
+    return max(tops, default=0.0)

@@ -26,7 +26,7 @@ from bopask.sim.build import build_scene
 from bopask.sim.config import SimConfig
 from bopask.sim.mjcf import Fixture
 from bopask.sim.place import carry_and_release
-from bopask.sim.scene import SimScene, Unreachable, body_pose, posed_vertices
+from bopask.sim.scene import SimScene, Unreachable, body_pose, highest_top_m, posed_vertices
 from bopask.synth.catalogue import CATALOGUE
 from bopask.synth.meshes import make_model
 
@@ -185,13 +185,6 @@ def pick_grasp(scene: SimScene, index: int) -> Grasp | None:
     return next((g for g in grasps if not hits_fixtures(g, scene, scene.gripper, skip=index)), None)
 
 
-def _tops_m(scene: SimScene, skip: int) -> float:
-
-    tops = [f.top_m for f in scene.fixtures if f.solid]
-    tops += [float(posed_vertices(scene, i)[:, 2].max()) for i in range(len(scene.object_body_ids)) if i != skip]
-    return max(tops)
-
-
 def carry_to(scene: SimScene, index: int, goal_xy: np.ndarray, floor_m: float) -> bool:
     """Grasp object `index` where it lies and set it down with its bottom centre at goal_xy (2,) on
     the support at floor_m [m], over waypoints CARRY_CLEARANCE_M above every top. Returns whether a
@@ -202,7 +195,7 @@ def carry_to(scene: SimScene, index: int, goal_xy: np.ndarray, floor_m: float) -
         return False
     v = posed_vertices(scene, index)
     bottom = np.array([*(v[:, :2].min(0) + v[:, :2].max(0)) / 2, v[:, 2].min()])
-    safe = _tops_m(scene, index) + CARRY_CLEARANCE_M
+    safe = highest_top_m(scene, index) + CARRY_CLEARANCE_M
     path = np.array([[*bottom[:2], max(safe, bottom[2])], [*goal_xy, safe],
                      [*goal_xy, floor_m + scene.cfg.release_clearance_m]])
     try:
