@@ -123,3 +123,40 @@ def test_the_floating_hand_takes_a_grasp_whose_palm_misses_the_neighbour() -> No
     assert r.success and r.knocked == (), r
     forced = pick_and_place(scene, 0, side, path, goal_index=2)
     assert not forced.success and 1 in forced.knocked, forced
+
+
+def test_set_down_spots_rank_by_the_goal_not_a_taller_box_over_the_end() -> None:
+    # A wall standing diagonally beside the cone it is not touching: its xy box holds the path's end over the
+    # cone (as LM-O's driller's held the end over the duck, and spots near the driller came first, 8 cm from
+    # the duck). Given the goal, the spots come nearest the goal's footprint first.
+    from itertools import islice
+
+    from scipy.spatial.transform import Rotation
+
+    from bopask.sim.place import _object_under, footprint_m, set_down_xy, spot_candidates
+    from bopask.sim.scene import posed_vertices
+    from bopask.sim.trial import settle
+
+    box = SceneObject(1, 0, make_T(np.eye(3), [0, 0, 0.04]), model_of(trimesh.creation.box((0.05, 0.05, 0.08)), 1))
+    cone = SceneObject(2, 0, make_T(np.eye(3), [0.3, 0.0, 0.0]),
+                       model_of(trimesh.creation.cone(radius=0.04, height=0.08, sections=32), 2))
+    wall = SceneObject(3, 0, make_T(Rotation.from_euler("z", 45, degrees=True).as_matrix(), [0.24, 0.06, 0.1]),
+                       model_of(trimesh.creation.box((0.3, 0.03, 0.2)), 3))
+    scene = build_scene(Layout("test/box_cone_wall", [box, cone, wall], []))
+    settle(scene)
+    path = np.array([[0.0, 0.0, 0.3], [0.3, 0.0, 0.3]])
+    assert _object_under(scene, 0, path[-1, :2]) == 2  # the wall's box holds the end
+
+    half, cone_xy = footprint_m(scene, 0), posed_vertices(scene, 1)[:, :2]
+
+    def gap_to_cone(xy: np.ndarray) -> float:
+        return float(np.linalg.norm(np.maximum(0, np.maximum(cone_xy.min(0) - (xy + half), (xy - half) - cone_xy.max(0)))))
+
+    gaps = [gap_to_cone(xy) for xy, _ in spot_candidates(scene, 0, path, goal_index=1)]
+    assert len(gaps) > 20 and np.all(np.diff(np.round(np.array(gaps) / 0.01)) >= 0), gaps[:20]
+    tol = SimConfig().place_tolerance_m
+    assert max(gaps[:10]) < 0.04  # the nearest free spots: a finger's room from the cone
+    # ranked by the wall's box, spots too far from the cone come among the first
+    assert max(gap_to_cone(xy) for xy, _ in islice(spot_candidates(scene, 0, path), 10)) > tol
+    xy, top = set_down_xy(scene, 0, path, goal_index=1)
+    assert top == pytest.approx(0.0, abs=0.002) and gap_to_cone(xy) < tol

@@ -229,7 +229,7 @@ def carry(scene: SimScene, index: int, grasps: list[Grasp], path_world: np.ndarr
     """A pick-and-place of object `index` along path_world (N, 3) [m], set down at its end, to be beside
     or on object `goal_index`, with the grasp, arm posture and set-down spot `bopask.sim.place.plan_carry` picks from
     `grasps` (non-empty)."""
-    c = plan_carry(scene, index, grasps, path_world)
+    c = plan_carry(scene, index, grasps, path_world, goal_index=goal_index)
     return pick_and_place(scene, index, c.grasp, path_world, posture=c.posture, goal_index=goal_index, spot=c.spot)
 
 

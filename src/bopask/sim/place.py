@@ -148,13 +148,14 @@ def _object_under(scene: SimScene, index: int, xy: np.ndarray) -> int | None:
     return best
 
 
-def spot_candidates(scene: SimScene, index: int, path_world: np.ndarray) -> Iterator[tuple[np.ndarray, float]]:
+def spot_candidates(scene: SimScene, index: int, path_world: np.ndarray,
+                    goal_index: int | None = None) -> Iterator[tuple[np.ndarray, float]]:
     """Set-down spots (xy (2,) [m], support top z [m]) for Layout.objects[index] carried to path_world[-1]
     (N, 3) [m], best first, from the settled scene: the path's end when what lies under the object's
     footprint there bears it stably (`stable_support_m`); then the free level spots around it (rings every
     SPOT_STEP_M up to SPOT_MAX_M, SPOT_DIRECTIONS each, starting from the side the path arrives from),
-    those whose footprint comes closest to the object under the path's end first (the one it is brought
-    to), nearest the end among equals."""
+    those whose footprint comes closest to the object it is brought to first (`goal_index`, by default
+    the tallest under the path's end), nearest the end among equals."""
     path_world = np.asarray(path_world, float)
     end = path_world[-1, :2]
     half = footprint_m(scene, index)
@@ -165,7 +166,8 @@ def spot_candidates(scene: SimScene, index: int, path_world: np.ndarray) -> Iter
     angles = a0 + 2 * np.pi * np.arange(SPOT_DIRECTIONS) / SPOT_DIRECTIONS
     radii = np.arange(SPOT_STEP_M, SPOT_MAX_M + 1e-9, SPOT_STEP_M)
     xy = (end + radii[:, None, None] * np.stack([np.cos(angles), np.sin(angles)], -1)[None]).reshape(-1, 2)
-    under = _object_under(scene, index, end)
+    # a taller neighbour's box may hold the path's end too: the goal, when known, is the one to be near
+    under = _object_under(scene, index, end) if goal_index is None else goal_index
     if under is not None:  # stable sort: ring order among spots as close to the goal's footprint
         v = posed_vertices(scene, under)[:, :2]
         gap = np.linalg.norm(np.maximum(0.0, np.maximum(v.min(0) - (xy + half), (xy - half) - v.max(0))), axis=1)
@@ -216,9 +218,9 @@ def set_down_clear(scene: SimScene, index: int, grasp: Grasp, path_world: np.nda
 
 
 def set_down_xy(scene: SimScene, index: int, path_world: np.ndarray, grasp: Grasp | None = None,
-                sweep: Sweep | None = None) -> tuple[np.ndarray, float]:
+                sweep: Sweep | None = None, goal_index: int | None = None) -> tuple[np.ndarray, float]:
     """(xy (2,) [m], support top z [m]) where Layout.objects[index], carried to path_world[-1] (N, 3)
-    [m], is set down, from the settled scene: the first of `spot_candidates` where it stands
+    [m], is set down, from the settled scene: the first of `spot_candidates` (near `goal_index`) where it stands
     (`stands_there`) and, with the floating hand's `grasp`, whose set-down is clear (`set_down_clear`,
     with `sweep` when given), of the first SPOT_TRIES; else the first candidate; else the path's end over
     the highest surface found there."""
@@ -226,7 +228,7 @@ def set_down_xy(scene: SimScene, index: int, path_world: np.ndarray, grasp: Gras
     if grasp is not None and sweep is None and isinstance(scene.driver, FloatingHand):
         sweep = Sweep(scene, index, SWEEP_MARGIN_M)
     first = None
-    for spot in islice(spot_candidates(scene, index, path_world), SPOT_TRIES):
+    for spot in islice(spot_candidates(scene, index, path_world, goal_index), SPOT_TRIES):
         first = first or spot
         if ((sweep is None or grasp is None or set_down_clear(scene, index, grasp, path_world, spot, sweep))
                 and stands_there(scene, index, *spot)):
@@ -360,11 +362,11 @@ def approach_clear(scene: SimScene, grasp: Grasp, sweep: Sweep) -> bool:
 
 
 def _floating_carry(scene: SimScene, index: int, grasps: list[Grasp], path_world: np.ndarray,
-                    top_k: int) -> Carry:
+                    top_k: int, goal_index: int | None) -> Carry:
     """The floating hand's Carry (see `plan_carry`), from the settled scene."""
     sweep = Sweep(scene, index, SWEEP_MARGIN_M)
     found: list[tuple[np.ndarray, float]] = []
-    more = spot_candidates(scene, index, path_world)
+    more = spot_candidates(scene, index, path_world, goal_index)
 
     def spots() -> Iterator[tuple[np.ndarray, float]]:
         """The candidates in order, each probed once for all grasps (most carries stop at the first few)."""
@@ -392,28 +394,32 @@ def _floating_carry(scene: SimScene, index: int, grasps: list[Grasp], path_world
                     return Carry(g_laid, None, spot)
                 fallback = fallback or Carry(g_laid, None, spot)
                 break
-    return fallback or Carry(grasps[0], None, set_down_xy(scene, index, path_world))
+    # none passed them all: grasps[0] still sets down where neither the hand nor the object hits a neighbour
+    return fallback or Carry(grasps[0], None, set_down_xy(scene, index, path_world,
+                                                          rested_grasp(scene, index, grasps[0]), sweep, goal_index))
 
 
 def plan_carry(scene: SimScene, index: int, grasps: list[Grasp], path_world: np.ndarray,
-               top_k: int = GRASP_CHOICES) -> Carry | None:
-    """How to carry Layout.objects[index] along path_world (N, 3) [m]; None without grasps. The floating
+               top_k: int = GRASP_CHOICES, goal_index: int | None = None) -> Carry | None:
+    """How to carry Layout.objects[index] along path_world (N, 3) [m] to be set down near Layout.objects
+    [goal_index] (by default the object under the path's end); None without grasps. The floating
     hand takes, of the top_k grasps whose approach is clear (`approach_clear`) and that hold the object
     through a grasp trial (`bopask.sim.trial.grasp_trial`: lift and shake) turning by at most SWING_DEG
     in the fingers, the first with a set-down
     spot whose set-down is clear and where the object stands (`set_down_xy`'s candidates in order), and
     among those the first whose lift and carry along the path keep the object and the hand clear too
     (objects it touches at rest may stay touching until it has left them); else grasps[0] and
-    `set_down_xy`'s spot. An arm takes the first of the top_k grasps, with the first of the driver's
-    `postures` that parks it and guides its IK, whose whole motion its IK follows with the arm clear of
-    everything but the object (`HandDriver.motion_clear`, a dry run from the settled scene); else
+    `set_down_xy`'s spot for it (a clear set-down where it stands). An arm takes the first of the top_k
+    grasps, with the first of the driver's `postures` that parks it and guides its IK, whose whole motion
+    its IK follows with the arm clear of everything but the object (`HandDriver.motion_clear`, a dry run
+    from the settled scene; set down by `set_down_xy` near the object under the path's end); else
     grasps[0] in the home posture. Leaves the scene settled."""
     if not grasps:
         return None
     path_world, driver = np.asarray(path_world, float), scene.driver
     if not driver.postures:  # a floating hand reaches every grasp the same way
         settle(scene)
-        return _floating_carry(scene, index, grasps, path_world, top_k)
+        return _floating_carry(scene, index, grasps, path_world, top_k, goal_index)
     body, q_home = scene.object_body_ids[index], driver.posture
     try:
         for g in grasps[:top_k]:
