@@ -112,6 +112,85 @@ def test_single_view_completion_of_a_standing_cylinder() -> None:
     assert np.allclose(np.linalg.norm(back[:, :2], axis=1), r, atol=0.003)
 
 
+def _t_top(step: float = 0.004) -> np.ndarray:
+    """Top-face grid points (N, 3) [m] of a T standing 30 mm tall: bar |x| ≤ 50 mm, |y| ≤ 10 mm; stem |x| ≤ 10 mm,
+    10 ≤ y ≤ 60 mm."""
+    gx, gy = np.meshgrid(np.arange(-0.05 + step / 2, 0.05, step), np.arange(-0.01 + step / 2, 0.06, step))
+    xy = np.stack([gx.ravel(), gy.ravel()], 1)
+    xy = xy[(np.abs(xy[:, 1]) <= 0.01) | (np.abs(xy[:, 0]) <= 0.01)]
+    return np.column_stack([xy, np.full(len(xy), 0.03)])
+
+
+def _off_t_m(xy: np.ndarray) -> np.ndarray:
+    """(N,) [m]: how far points xy (N, 2) lie outside the T of `_t_top` in plan (0 on or inside it)."""
+    def off_box(lo, hi):
+        return np.linalg.norm(np.maximum(0, np.maximum(lo - xy, xy - hi)), axis=1)
+
+    return np.minimum(off_box(np.array([-0.05, -0.01]), np.array([0.05, 0.01])),
+                      off_box(np.array([-0.01, 0.01]), np.array([0.01, 0.06])))
+
+
+def _overhead_seen_empty(inside, height_m: float):
+    """`seen_empty` of a camera 0.6 m above (0, 0.02) looking down on an object of height_m [m] whose footprint
+    inside (xy (N, 2) → (N,) bool) says, standing on the table z = 0."""
+    from bopask.geometry import invert_T, make_T
+    from bopask.grasp.single_view import seen_empty
+
+    K = np.array([[600.0, 0, 100], [0, 600.0, 100], [0, 0, 1]])
+    T_world_from_cam = make_T(np.diag([1.0, -1.0, -1.0]), np.array([0.0, 0.02, 0.6]))
+    v, u = np.mgrid[0:200, 0:200]
+    ray = np.stack([u.ravel() - 100, 100 - v.ravel()], 1) / 600  # world xy offset per metre of depth
+    depth = np.where(inside([0, 0.02] + ray * (0.6 - height_m)), 0.6 - height_m, 0.6).reshape(200, 200)
+    return lambda p: seen_empty(p, depth, K, invert_T(T_world_from_cam))
+
+
+def test_prism_of_a_t_has_no_wall_over_its_concavities_and_grasps_its_stem() -> None:
+    """A T seen from above, the table seen between its arms: its prism's hidden walls follow the T's outline
+    (none over the air between the bar and the stem, where the convex hull's stood, up to 19 mm off the T), and
+    an antipodal grasp closes across the 20 mm stem with both contacts on its side walls; no grasp has a
+    contact off the T. Without a view (nothing seen empty) the outline stays the hull."""
+    from scipy.spatial import ConvexHull
+
+    from bopask.grasp.sampler import SamplerParams, edge_flags, sample_grasps
+    from bopask.grasp.single_view import footprint_edges
+
+    top = _t_top()
+    carve = _overhead_seen_empty(lambda xy: _off_t_m(xy) == 0, 0.03)
+    cloud = complete_object(top, viewpoint=np.array([0.0, 0.02, 0.6]), seen_empty_fn=carve)
+    assert cloud.primitive == "prism"
+    hidden = cloud.points[~cloud.observed]
+    assert len(hidden) > 100 and _off_t_m(hidden[:, :2]).max() < 0.003
+    a, b, _ = footprint_edges(top, carve)
+    mid = (a + b) / 2
+    assert np.any((np.abs(mid[:, 0]) < 0.012) & (mid[:, 1] > 0.015) & (mid[:, 1] < 0.055))  # the stem's sides
+    edge = edge_flags(cloud.points, cloud.normals, 0.004, 45.0)
+    gs = sample_grasps(cloud.points, cloud.normals, FRANKA_HAND, SamplerParams(), np.random.default_rng(0),
+                       pair_points=~edge & cloud.supported, edge_points=edge, floor_z_m=0.002)
+    assert len(gs) and _off_t_m(gs.contacts.reshape(-1, 3)[:, :2]).max() < 0.003
+    c = gs.contacts
+    across_stem = ((np.abs(np.abs(c[:, :, 0]) - 0.01) < 0.003).all(1) & (c[:, :, 1] > 0.012).all(1)
+                   & (np.abs(gs.T_frame_from_grasp[:, 0, 0]) > 0.95))
+    assert across_stem.any()
+    assert len(footprint_edges(top)[0]) == len(ConvexHull(top[:, :2]).vertices)
+
+
+def test_footprint_of_a_box_is_its_convex_hull_where_a_bite_is_unseen() -> None:
+    """A box's top (60 × 90 mm, 40 mm tall) with 1 mm noise and missing points, and a 25 mm bite of it not
+    measured (occluded, or no depth): the camera saw the box, not the table, there, so the outline stays the
+    convex hull (what a box's walls stood on before concave outlines)."""
+    from scipy.spatial import ConvexHull
+
+    from bopask.grasp.single_view import footprint_edges
+
+    rng = np.random.default_rng(1)
+    gx, gy = np.meshgrid(np.arange(0.002, 0.06, 0.005), np.arange(0.002, 0.09, 0.005))
+    xy = np.stack([gx.ravel(), gy.ravel()], 1) + rng.normal(0, 0.001, (gx.size, 2))
+    xy = xy[(rng.random(len(xy)) > 0.15) & ~((xy[:, 0] > 0.035) & (np.abs(xy[:, 1] - 0.045) < 0.015))]
+    carve = _overhead_seen_empty(lambda q: (q >= 0).all(1) & (q <= [0.06, 0.09]).all(1), 0.04)
+    a, _, _ = footprint_edges(np.column_stack([xy, np.full(len(xy), 0.04)]), carve)
+    assert sorted(map(tuple, a)) == sorted(map(tuple, xy[ConvexHull(xy).vertices]))
+
+
 def test_learned_backend_needs_local_weights_and_converts_hand_poses(tmp_path) -> None:
     with pytest.raises(InputError, match="never downloads"):
         LearnedGraspBackend("contact_graspnet", tmp_path / "missing.pt")

@@ -19,10 +19,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.ndimage import minimum_filter
-from scipy.spatial import ConvexHull, QhullError, cKDTree
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import ConvexHull, Delaunay, QhullError, cKDTree
 
 from bopask.geometry import project, transform_points
-from bopask.perception.cloud import noise_sigma_m, voxel_down_normals
+from bopask.perception.cloud import VOXEL_M, noise_sigma_m, voxel_down_normals
 
 MIN_Z_M = 0.003  # object points this close to the table are table or mask leakage
 SUPPORT_M = 0.008  # a hidden wall this close in plan to a measured point is where the measurement ends
@@ -161,26 +163,104 @@ def outer_normals(points: np.ndarray, normals: np.ndarray, centre_xy: np.ndarray
     return out
 
 
-def prism_walls(points: np.ndarray, spacing_m: float, near_m: float = 0.015) -> tuple[np.ndarray, np.ndarray]:
-    """Vertical walls over the convex hull of the points' footprint, each up to WALL_TOP_MARGIN_M below the
-    highest point within near_m [m] of it in plan, sampled every spacing_m [m]. Returns points (M, 3),
-    normals (M, 3)."""
+# Measured points closer than this in plan are one surface (6 mm voxels' centroids lie up to two voxels apart);
+# the triangles of a wider gap are where a concavity may be.
+BRIDGE_M = 2 * VOXEL_M
+# A concavity this shallow (from the convex hull) keeps the hull's wall: a finger closing on it meets the object
+# at most this much further in.
+POCKET_M = SUPPORT_M
+# A concavity is air, not unmeasured object (an occluded or missing part, the unseen back), when the camera saw
+# through this share of it, at half the height of the object beside it.
+POCKET_SEEN_EMPTY = 0.5
+OUTLINE_SMOOTH_M = 0.01  # a concavity's outline (through its outermost points) has its normals averaged over this
+
+
+def footprint_edges(points: np.ndarray, seen_empty_fn: Callable[[np.ndarray], np.ndarray] | None = None,
+                    near_m: float = 0.015) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The outline of an object's footprint from its points (N, 3) [m, world]: segment starts (E, 2), ends
+    (E, 2) and unit outward normals (E, 2) in plan.
+
+    The convex hull of the points in plan, except over the concavities the camera saw through: the
+    Delaunay triangles of the points with a side longer than BRIDGE_M, connected to each other and to the
+    hull, deeper than POCKET_M from it, with POCKET_SEEN_EMPTY of their centroids seen empty by
+    `seen_empty_fn` (world points (M, 3) → (M,) bool) at half the height of the highest point within near_m
+    [m]. There the outline follows the concavity's outermost points (a T, an L, a banana's inner side), its
+    normals averaged over OUTLINE_SMOOTH_M; without seen_empty_fn it is the hull."""
+    empty = np.zeros((0, 2))
     xy = points[:, :2]
     try:
         hull = ConvexHull(xy)
-    except QhullError:
-        return np.zeros((0, 3)), np.zeros((0, 3))
+    except QhullError:  # collinear or too few points
+        return empty, empty, empty
     ring = xy[hull.vertices]  # counter-clockwise
-    a, b = ring, np.roll(ring, -1, axis=0)
+    seg = np.roll(ring, -1, axis=0) - ring
+    hull_edges = ring, np.roll(ring, -1, axis=0), np.stack([seg[:, 1], -seg[:, 0]], 1) / np.linalg.norm(
+        seg, axis=1)[:, None]  # right of a ccw edge
+    if seen_empty_fn is None:
+        return hull_edges
+    tri = Delaunay(xy)
+    simp, nbr = tri.simplices, tri.neighbors
+    corner = xy[simp]  # (T, 3, 2)
+    dropped = np.linalg.norm(corner - np.roll(corner, -1, axis=1), axis=2).max(1) > BRIDGE_M
+    d_idx = np.flatnonzero(dropped)
+    pos = np.full(len(simp), -1)
+    pos[d_idx] = np.arange(len(d_idx))
+    nb = nbr[d_idx]
+    link = (nb >= 0) & dropped[np.maximum(nb, 0)]
+    rows = np.repeat(np.arange(len(d_idx)), 3)[link.ravel()]
+    n_comp, comp = connected_components(coo_matrix((np.ones(len(rows)), (rows, pos[nb[link]])),
+                                                   shape=(len(d_idx),) * 2), directed=False)
+    # How far inside the hull a point lies: its distance to the nearest hull edge (n·x + d ≤ 0 inside).
+    depth = -(xy @ hull.equations[:, :2].T + hull.equations[:, 2]).max(1)
+    on_hull = np.zeros(n_comp, bool)
+    np.logical_or.at(on_hull, comp, (nb < 0).any(1))
+    deepest = np.zeros(n_comp)
+    np.maximum.at(deepest, comp, depth[simp[d_idx]].max(1))
+    cand = np.flatnonzero((on_hull & (deepest > POCKET_M))[comp])  # into d_idx
+    if len(cand) == 0:
+        return hull_edges
+    centre = corner[d_idx[cand]].mean(1)
+    hits = cKDTree(xy).query_ball_point(centre, near_m)
+    half = np.array([points[h, 2].max() / 2 if h else points[:, 2].max() / 2 for h in hits])
+    seen = np.zeros(n_comp)
+    np.add.at(seen, comp[cand], seen_empty_fn(np.column_stack([centre, half])))
+    open_comp = seen >= POCKET_SEEN_EMPTY * np.maximum(np.bincount(comp[cand], minlength=n_comp), 1)
+    open_comp &= on_hull & (deepest > POCKET_M)
+    if not open_comp.any():
+        return hull_edges
+    inside = np.ones(len(simp), bool)
+    inside[d_idx[open_comp[comp]]] = False
+    t, k = np.nonzero(inside[:, None] & ((nbr < 0) | ~inside[np.maximum(nbr, 0)]))
+    a, b, opp = xy[simp[t, (k + 1) % 3]], xy[simp[t, (k + 2) % 3]], xy[simp[t, k]]
+    seg = b - a
+    out_n = np.stack([seg[:, 1], -seg[:, 0]], 1) / np.maximum(np.linalg.norm(seg, axis=1), 1e-12)[:, None]
+    out_n *= np.where(np.einsum("ij,ij->i", out_n, opp - a) > 0, -1.0, 1.0)[:, None]
+    # The hull's edges are straight; the outline through a concavity's outermost points zigzags: each of its
+    # edges takes the length-weighted mean normal of those near it (the normal of their chord).
+    pocket = nbr[t, k] >= 0
+    mid, w = (a + b)[pocket] / 2, np.linalg.norm(seg[pocket], axis=1)
+    near = cKDTree(mid).sparse_distance_matrix(cKDTree(mid), OUTLINE_SMOOTH_M, output_type="coo_matrix")
+    avg = coo_matrix((w[near.col], (near.row, near.col)), shape=(len(mid),) * 2) @ out_n[pocket]
+    avg += w[:, None] * out_n[pocket]  # the distance matrix leaves out each edge itself
+    out_n[pocket] = avg / np.maximum(np.linalg.norm(avg, axis=1), 1e-12)[:, None]
+    return a, b, out_n
+
+
+def prism_walls(points: np.ndarray, spacing_m: float, near_m: float = 0.015,
+                seen_empty_fn: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Vertical walls over the outline of the points' footprint (`footprint_edges`, concavities the camera saw
+    through by seen_empty_fn left open), each up to WALL_TOP_MARGIN_M below the highest point within near_m [m]
+    of it in plan, sampled every spacing_m [m]. Returns points (M, 3), normals (M, 3)."""
+    a, b, out_n = footprint_edges(points, seen_empty_fn, near_m)
+    if len(a) == 0:
+        return np.zeros((0, 3)), np.zeros((0, 3))
     seg = b - a
     length = np.linalg.norm(seg, axis=1)
-    out_n = np.stack([seg[:, 1], -seg[:, 0]], 1) / np.maximum(length, 1e-12)[:, None]  # right of a ccw edge
     counts = np.maximum(1, np.ceil(length / spacing_m).astype(int))
     e = np.repeat(np.arange(len(seg)), counts)
     t = (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) + 0.5) / counts[e]
     base = a[e] + t[:, None] * seg[e]
-    tree = cKDTree(xy)
-    hits = tree.query_ball_point(base, near_m)
+    hits = cKDTree(points[:, :2]).query_ball_point(base, near_m)
     top = np.array([points[h, 2].max() if h else points[:, 2].max() for h in hits])
     levels = np.arange(MIN_Z_M + spacing_m / 2, top.max() + 1e-9, spacing_m)
     keep = levels[None, :] <= top[:, None] - WALL_TOP_MARGIN_M
@@ -238,7 +318,8 @@ def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float 
         hid_p, hid_n = revolve(obs_p, outer_normals(obs_p, obs_n, centre), centre)
         primitive = "revolution"
     else:
-        hid_p, hid_n = prism_walls(pts, spacing_m) if len(pts) >= 3 else (np.zeros((0, 3)), np.zeros((0, 3)))
+        hid_p, hid_n = (prism_walls(pts, spacing_m, seen_empty_fn=seen_empty_fn) if len(pts) >= 3
+                        else (np.zeros((0, 3)), np.zeros((0, 3))))
         primitive = "prism" if len(hid_p) else "none"
     if len(hid_p):
         facing_away = np.einsum("ij,ij->i", hid_n, viewpoint - hid_p) < 0
