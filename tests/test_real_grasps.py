@@ -23,9 +23,13 @@ MASKED = ("sixdof_graspnet_demo", "gqcnn_primesense", "graspnet1b_kinect")
 MISSING = {"sixdof_graspnet_demo": "mustard: side view, its front face fits a circle: completed as a 0.11 m "
                                    "solid of revolution, too wide",
            "gqcnn_primesense": "single_object_1: no antipodal pair on its completed cloud",
-           "graspnet1b_kinect": "4 of 8 without a grasp: banana and lying bottle 62 (every candidate meets the "
-                                "table), bottle 39 (all candidates collide with touching neighbours), block 27 (no "
-                                "antipodal pair on its revolution)"}
+           "graspnet1b_kinect": "4 of 8 without a grasp: banana 6 (flattened depth: hidden walls only 5-9 mm up, no "
+                                "pair the fingers pass by 4 mm with the tips 2 mm over the table), lying bottle 62 (its "
+                                "from-above candidates end < 0.5 mm under the 2 mm table clearance; closed above it, "
+                                "their far contacts are on the prism wall the depth veil puts 1.4 cm past its far "
+                                "side), bottle 39 (blocked: across its 7.6 cm width the 204 mm palm meets the measured "
+                                "points of the 16 cm box or the can beside it), block 27 (no antipodal pair on its "
+                                "revolution)"}
 FAILING_TOP5: dict[str, str] = {}
 
 
