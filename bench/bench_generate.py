@@ -65,11 +65,11 @@ def child() -> None:
                       "rss_mb": rss_mb, "children_rss_mb": children_mb, "retried": m["run"]["units_retried"]}))
 
 
-def _fresh(**job) -> dict:
-    """Run `child` with job in a fresh Python process; its one JSON line."""
+def _fresh(env: dict[str, str] | None = None, **job) -> dict:
+    """Run `child` with job in a fresh Python process (environment env, default this one's); its one JSON line."""
     code = "import sys; sys.path.insert(0, sys.argv.pop(1)); from bench.bench_generate import child; child()"
     p = subprocess.run([sys.executable, "-c", code, str(REPO), json.dumps(job, default=str)],
-                       capture_output=True, text=True)
+                       capture_output=True, text=True, env=env)
     if p.returncode != 0:
         raise RuntimeError(f"bench child failed: {p.stderr[-2000:]}")
     return json.loads(p.stdout.strip().splitlines()[-1])

@@ -192,18 +192,25 @@ def speed(tmp: Path, scale: float, repeats: int = REPEATS) -> tuple[float, float
     secs: dict[str, list[float]] = {"1 worker": [], "2 workers": [], "ray 2 nodes": []}
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (str(REPO / "src"), os.environ.get("PYTHONPATH"))
                                                         if p)}
+    per_round: list[float] = []
     with local_cluster(tmp / "cluster", n_nodes=2, cpus_per_node=1, env=env) as cluster:
         for r in range(repeats):
             for name, job in (("1 worker", {"workers": 1}), ("2 workers", {"workers": 2}),
                               ("ray 2 nodes", {"engine": "ray", "address": cluster.address})):
-                res = _fresh(root=root, out=tmp / f"s_{name.replace(' ', '_')}_{r}", **job)
+                load = os.getloadavg()[0]
+                res = _fresh(env=dict(cluster.env), root=root, out=tmp / f"s_{name.replace(' ', '_')}_{r}", **job)
                 secs[name].append(res["seconds"])
-                print(f"  round {r}: {name}: {res['seconds']:.1f} s ({res['records']} records)", flush=True)
+                print(f"  round {r}: {name}: {res['seconds']:.1f} s ({res['records']} records; load {load:.1f} -> "
+                      f"{os.getloadavg()[0]:.1f})", flush=True)
+            per_round.append(secs["2 workers"][-1] / secs["ray 2 nodes"][-1])
+            print(f"  round {r}: Ray / local 2 workers {per_round[-1]:.2f}x, 2 workers / 1 worker "
+                  f"{secs['1 worker'][-1] / secs['2 workers'][-1]:.2f}x", flush=True)
     med = {k: statistics.median(v) for k, v in secs.items()}
     for k, t in med.items():
         print(f"{k}: median {t:.1f} s = {n / t:.2f} frames/s")
     s2, ray = med["1 worker"] / med["2 workers"], med["2 workers"] / med["ray 2 nodes"]
-    print(f"2 workers / 1 worker: {s2:.2f}x (goal >= 1.6); Ray 2 nodes / local 2 workers: {ray:.2f}x (goal >= 0.8)")
+    print(f"2 workers / 1 worker: {s2:.2f}x (goal >= 1.6); Ray 2 nodes / local 2 workers: {ray:.2f}x (goal >= 0.8); "
+          f"Ray / local per round: {', '.join(f'{x:.2f}' for x in per_round)}")
     same = all(_qa_bytes(tmp / f"s_{k.replace(' ', '_')}_0") == _qa_bytes(tmp / "s_1_worker_0") for k in secs)
     print(f"outputs identical (1 worker, 2 workers, Ray cluster): {same}")
     return s2, ray

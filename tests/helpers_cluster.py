@@ -19,10 +19,12 @@ from bopask.errors import BopaskError
 
 @dataclass(frozen=True)
 class LocalCluster:
-    """A running local cluster: the head's `address` (host:port) and each node's `ray start` process."""
+    """A running local cluster: the head's `address` (host:port), each node's `ray start` process, and the
+    environment a driver joins it with (the nodes' own, with the cluster's token)."""
 
     address: str
     nodes: tuple[subprocess.Popen, ...]
+    env: Mapping[str, str]
 
 
 def free_port() -> int:
@@ -70,14 +72,17 @@ def local_cluster(workdir: Path, n_nodes: int = 2, cpus_per_node: int = 1, env: 
                   timeout_s: float = 120.0, object_store_bytes: int = 100_000_000) -> Iterator[LocalCluster]:
     """A head node and n_nodes - 1 more, each of `cpus_per_node` CPUs, their logs under workdir; stopped
     (every process of every node) on exit. env: the nodes' environment (their workers inherit it, e.g.
-    PYTHONPATH); default this process's."""
+    PYTHONPATH); default this process's. Newer Ray (2.61) requires token authentication by default: the cluster
+    has a fresh token of its own (RAY_AUTH_TOKEN in `env`), so no ~/.ray/auth_token is read or written."""
+    import secrets
     import shutil
     import tempfile
 
     workdir.mkdir(parents=True, exist_ok=True)
     # Ray's session files hold unix sockets, whose paths must stay under 108 bytes: a short folder of its own
     session_dir = Path(tempfile.mkdtemp(prefix="bopask-ray-"))
-    env = {**(env if env is not None else os.environ), "RAY_USAGE_STATS_ENABLED": "0"}
+    env = {**(env if env is not None else os.environ), "RAY_USAGE_STATS_ENABLED": "0",
+           "RAY_AUTH_TOKEN": secrets.token_hex(32)}
     port = free_port()
     common = [f"--num-cpus={cpus_per_node}", f"--object-store-memory={object_store_bytes}",
               "--node-ip-address=127.0.0.1"]
@@ -87,7 +92,7 @@ def local_cluster(workdir: Path, n_nodes: int = 2, cpus_per_node: int = 1, env: 
         address = f"127.0.0.1:{port}"
         for i in range(1, n_nodes):
             nodes.append(_ray_start([f"--address={address}", *common], workdir / f"node{i}.log", env, timeout_s))
-        yield LocalCluster(address, tuple(nodes))
+        yield LocalCluster(address, tuple(nodes), env)
     finally:
         stop_nodes(nodes[::-1])
         shutil.rmtree(session_dir, ignore_errors=True)

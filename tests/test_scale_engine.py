@@ -53,6 +53,42 @@ def test_engines_agree(monkeypatch) -> None:
     assert _collect(EngineConfig("ray", 2), units) == serial
 
 
+def _waits_for_the_others(unit: tuple[int, str, int]) -> bool:
+    """Unit 0 blocks until every other unit has left its file in `folder` (True), or 120 s pass (False);
+    the others leave theirs at once."""
+    i, folder, n = unit
+    if i:
+        Path(folder, f"done_{i}").touch()
+        return True
+    deadline = time.monotonic() + 120
+    while len(list(Path(folder).glob("done_*"))) < n - 1:
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True
+
+
+@pytest.mark.slow
+def test_ray_queue_is_shared_no_unit_waits_behind_a_busy_actor(monkeypatch, tmp_path: Path) -> None:
+    """While one Ray actor is held by a long unit, the other takes every remaining unit (one queue on the
+    driver): none sits queued on the busy actor, which would hold unit 0 until its deadline."""
+    monkeypatch.setenv("PYTHONPATH", SRC_AND_TESTS)
+    n = 10
+    units = [(i, str(tmp_path), n) for i in range(n)]
+    assert dict(map_units(_waits_for_the_others, units, EngineConfig("ray", 2))) == {i: True for i in range(n)}
+
+
+def test_ray_batches_fit_the_measured_unit_time() -> None:
+    from bopask.scale.engine import BATCH_TARGET_S, batch_size
+
+    assert batch_size(None, 1000, 2) == 1  # nothing measured yet
+    assert batch_size(5.0, 1000, 2) == 1  # a heavy unit goes alone
+    assert batch_size(BATCH_TARGET_S / 10, 1000, 2) == 10
+    assert batch_size(1e-5, 1000, 2) <= 64
+    assert batch_size(1e-5, 40, 2) == 10  # half a fair share of what is left: the workers end together
+    assert batch_size(1e-5, 3, 2) == 1
+
+
 def test_store_roundtrip_and_sweep(tmp_path: Path) -> None:
     st = UnitStore(tmp_path)
     assert not st.is_done("a/b/c")

@@ -58,7 +58,7 @@ def test_two_node_cluster_same_bytes_and_retries_a_dead_worker(tmp_path: Path) -
     ref = tree_digest(tmp_path / "local")
     env = {**os.environ, "PYTHONPATH": str(REPO / "src")}
     with local_cluster(tmp_path / "cluster", n_nodes=2, env=env) as cluster:
-        address, nodes = cluster.address, cluster.nodes
+        address, nodes, env = cluster.address, cluster.nodes, dict(cluster.env)  # the driver needs the token
         p = subprocess.run(_cmd(root, tmp_path / "ray", address), capture_output=True, text=True, env=env, timeout=600)
         assert p.returncode == 0, p.stderr[-3000:]
         m = json.loads(p.stdout)

@@ -10,6 +10,8 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import sys
+import time
+from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -93,56 +95,63 @@ class UnitActor:
         for m in preload:
             importlib.import_module(m)
 
-    def run(self, fn: Callable[[Any], Any], batch: Sequence[Any]) -> list[Any]:
-        """fn of each unit of a batch, in order."""
-        return [fn(u) for u in batch]
+    def run(self, fn: Callable[[Any], Any], batch: Sequence[Any]) -> tuple[list[Any], float]:
+        """fn of each unit of a batch, in order, and the seconds they took (the driver sizes batches by it)."""
+        t = time.perf_counter()
+        out = [fn(u) for u in batch]
+        return out, time.perf_counter() - t
 
 
-def batch_size(n_units: int, n_actors: int) -> int:
-    """Units per Ray call: several when there are many, so per-call overhead fades, while about four
-    calls per worker remain to keep them all busy to the end."""
-    return max(1, min(8, n_units // (4 * max(1, n_actors))))
+BATCH_TARGET_S = 0.5  # work per Ray call: the driver's round trip between calls (ms) is then ~1% of it
+MAX_BATCH = 64
+
+
+def batch_size(unit_s: float | None, n_left: int, n_actors: int) -> int:
+    """Units for the next Ray call: one until a unit's time is measured (unit_s, the last call's per unit),
+    then about BATCH_TARGET_S of them, but at most half a fair share of what is left, so the workers end
+    together (a heavy unit always goes alone)."""
+    if unit_s is None:
+        return 1
+    by_time = int(BATCH_TARGET_S / max(unit_s, 1e-6))
+    return max(1, min(MAX_BATCH, by_time, n_left // (2 * max(1, n_actors))))
 
 
 class _RayMap:
-    """Units in batches over `n_actors` UnitActors, two batches in flight per actor; a batch whose actor
-    died is retried on a fresh actor (`retried` counts those units)."""
+    """Units over `n_actors` UnitActors started at open, each running one batch at a time from one queue
+    held here (an idle actor takes the next batch, as a pool's worker does: none waits behind a busy
+    one); a batch whose actor died is retried first on a fresh actor (`retried` counts those units)."""
 
     def __init__(self, ray: Any, n_actors: int, preload: Sequence[str]) -> None:
-        self.ray, self.n_actors, self.preload = ray, max(1, n_actors), tuple(preload)
+        self.ray, self.preload = ray, tuple(preload)
         # SPREAD: one actor per CPU across the cluster's nodes, not packed on the driver's
         self.cls = ray.remote(num_cpus=1, scheduling_strategy="SPREAD")(UnitActor)
-        self.actors: list[Any] = []
+        # started at open: their imports and caches serve every map of the run
+        self.actors = [self.cls.remote(self.preload) for _ in range(max(1, n_actors))]
         self.retried = 0
 
     def __call__(self, fn: Callable[[Any], Any], units: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         from ray.exceptions import RayActorError
 
         ray = self.ray
-        if not self.actors:  # started at the first map, preloading the unit function's module too
-            module = getattr(getattr(fn, "func", fn), "__module__", None)
-            self.preload = tuple(m for m in (module, *self.preload) if m and m != "__main__")
-            self.actors = [self.cls.remote(self.preload) for _ in range(self.n_actors)]
         fn_ref = ray.put(fn)  # once: every call takes the reference, not a copy
-        size = batch_size(len(units), len(self.actors))
-        todo = [list(range(i, min(i + size, len(units)))) for i in range(0, len(units), size)]
-        todo.reverse()  # popped from the end: first batches first
+        todo = deque(range(len(units)))
         tries: dict[int, int] = {}
+        unit_s: float | None = None
         pending: dict[Any, tuple[int, Any, list[int]]] = {}  # ref → (actor slot, actor, unit indices)
 
         def submit(slot: int) -> None:
             if todo:
-                idx, actor = todo.pop(), self.actors[slot]
+                k = batch_size(unit_s, len(todo), len(self.actors))
+                idx, actor = [todo.popleft() for _ in range(min(k, len(todo)))], self.actors[slot]
                 pending[actor.run.remote(fn_ref, [units[i] for i in idx])] = (slot, actor, idx)
 
         for slot in range(len(self.actors)):
-            submit(slot)
             submit(slot)
         while pending:
             [ready], _ = ray.wait(list(pending), num_returns=1)
             slot, actor, idx = pending.pop(ready)
             try:
-                results = ray.get(ready)
+                results, seconds = ray.get(ready)
             except RayActorError as e:
                 n = tries[idx[0]] = tries.get(idx[0], 0) + 1
                 if n > MAX_RETRIES:
@@ -151,22 +160,21 @@ class _RayMap:
                     raise WorkerDied(f"Ray workers died {n} times running {name} (last: {why}); the finished "
                                      "units are kept: rerun the same command to resume") from None
                 self.retried += len(idx)
-                self._replace(slot, actor)
-                todo.append(idx)
+                self.actors[slot] = self._replace(actor)
+                todo.extendleft(reversed(idx))
                 submit(slot)
                 continue
+            unit_s = seconds / len(idx)
+            submit(slot)  # before the results are handed on: the actor works while the caller stores them
             yield from zip(idx, results, strict=True)
-            submit(slot)
 
-    def _replace(self, slot: int, dead: Any) -> None:
-        """A fresh actor in place of one that died (its other call fails too, and is retried on the fresh one)."""
-        if self.actors[slot] is not dead:
-            return
-        self.actors[slot] = self.cls.remote(self.preload)
+    def _replace(self, dead: Any) -> Any:
+        """A fresh actor in place of one that died."""
         try:
             self.ray.kill(dead)
         except Exception:  # noqa: BLE001 - already gone: nothing to stop
             pass
+        return self.cls.remote(self.preload)
 
 
 @contextmanager
