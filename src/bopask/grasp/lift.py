@@ -102,7 +102,8 @@ def initial_grasps(uv_px: np.ndarray, K: np.ndarray, depth_origin_m: float, grip
 def fit_grasp(uv_px: np.ndarray, K: np.ndarray, T0_cam_from_grasp: np.ndarray, width0_m: float,
               gripper: Gripper) -> tuple[np.ndarray, float, float]:
     """Least-squares refinement of a grasp to its 5 keypoints uv_px (5, 2) [px] at the guess's depth
-    (the depth is held: one view does not fix it). Returns (T_cam_from_grasp, width_m, rms_px)."""
+    (the depth is held: one view does not fix it). Returns (T_cam_from_grasp, width_m, rms_px); rms_px is
+    inf, and the guess returned, when the guess projects no finite points (a keypoint in the camera's plane)."""
     R0, o0 = T0_cam_from_grasp[:3, :3], T0_cam_from_grasp[:3, 3]
 
     def pose(p: np.ndarray) -> tuple[np.ndarray, float]:
@@ -114,6 +115,10 @@ def fit_grasp(uv_px: np.ndarray, K: np.ndarray, T0_cam_from_grasp: np.ndarray, w
         T, w = pose(p)
         return (project(transform_points(T, keypoints_grasp(w, gripper)), K) - uv_px).ravel()
 
+    with np.errstate(divide="ignore", invalid="ignore"):  # the check itself divides by that depth
+        finite = bool(np.all(np.isfinite(residual(np.zeros(6)))))
+    if not finite:
+        return T0_cam_from_grasp, width0_m, float("inf")
     res = least_squares(residual, np.zeros(6), method="lm", max_nfev=200)
     T, w = pose(res.x)
     return T, w, float(np.sqrt(np.mean(res.fun.reshape(5, 2) ** 2) * 2))
@@ -138,6 +143,8 @@ def _mirror_fits(pts: np.ndarray, K: np.ndarray, seen_m: float, gripper: Gripper
             if len(guesses) <= k:
                 break
             T_cg, width, rms = fit_grasp(pts, K, *guesses[k], gripper)
+            if not np.isfinite(rms):
+                break
         else:
             fits.append((rms, T_cg, width))
     return fits
@@ -271,7 +278,7 @@ def lift_grasp_on_object(points_px: np.ndarray, K: np.ndarray, T_world_from_cam:
         T0[:3, 3] = o_cam * lam[k]
         T_cg2, w2, rms = fit_grasp(pts, K, T0, width * lam[k], gripper)
         T_wg2 = T_world_from_cam @ T_cg2
-        if not plausible(T_wg2, gripper):
+        if not np.isfinite(rms) or not plausible(T_wg2, gripper):
             continue
         pad = float(_pad_gaps(surface, T_wg2, T_wg2[None, :3, 3], np.array([w2]), gripper)[0])
         cand = (pad, rms, T_wg2, w2)
