@@ -22,7 +22,9 @@ MASKED = ("sixdof_graspnet_demo", "gqcnn_primesense", "graspnet1b_kinect")
 # Measured now (holdable objects without a grasp, and why): the strict xfails below name them.
 MISSING = {"sixdof_graspnet_demo": "mustard: side view, its front face fits a circle: completed as a 0.11 m "
                                    "solid of revolution, too wide",
-           "gqcnn_primesense": "single_object_1: no antipodal pair on its completed cloud",
+           "gqcnn_primesense": "single_object_1 (T clip): hole-filled depth smears it over its concavities (the "
+                               "prism keeps its hull there) and rounds its stem's sides (no pair in the friction "
+                               "cone); its 8-10 mm bar is too low for walls 6 mm below the top",
            "graspnet1b_kinect": "4 of 8 without a grasp: banana 6 (flattened depth: hidden walls only 5-9 mm up, no "
                                 "pair the fingers pass by 4 mm with the tips 2 mm over the table), lying bottle 62 (its "
                                 "from-above candidates end < 0.5 mm under the 2 mm table clearance; closed above it, "
