@@ -67,15 +67,20 @@ def test_two_node_cluster_same_bytes_and_retries_a_dead_worker(tmp_path: Path) -
 
         run = subprocess.Popen(_cmd(root, tmp_path / "killed", address), stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True, env=env)
-        killed = None
-        deadline = time.time() + 300
-        while killed is None and run.poll() is None and time.time() < deadline:
-            busy = _busy_unit_workers(nodes)
-            if busy:
-                killed = busy[0]
-                os.kill(killed, signal.SIGKILL)
-            time.sleep(0.02)
-        out, err = run.communicate(timeout=600)
+        try:
+            killed = None
+            deadline = time.time() + 300
+            while killed is None and run.poll() is None and time.time() < deadline:
+                busy = _busy_unit_workers(nodes)
+                if busy:
+                    killed = busy[0]
+                    os.kill(killed, signal.SIGKILL)
+                time.sleep(0.02)
+            out, err = run.communicate(timeout=600)
+        finally:  # a driver left running on a failure would outlive the cluster it waits for
+            if run.poll() is None:
+                run.kill()
+                run.wait()
         assert killed is not None, "no unit worker was seen running a batch"
         assert run.returncode == 0, err[-3000:]
         assert json.loads(out)["run"]["units_retried"] >= 1
