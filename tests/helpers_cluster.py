@@ -35,12 +35,15 @@ def free_port() -> int:
 
 
 def _ray_start(args: list[str], log: Path, env: Mapping[str, str], timeout_s: float) -> subprocess.Popen:
-    """`ray start --block ...` in its own session (so it can be stopped as a group); returns once it runs."""
+    """`ray start --block ...` in its own process group (so it can be stopped as a group) but this process's
+    session: with the kernel's autogroup scheduling each session shares the CPU as one, and a node in a
+    session of its own would get a share apart from (on a busy machine, above) a local pool's; returns
+    once it runs."""
     ray = str(Path(sys.executable).with_name("ray"))
     with open(log, "w") as f:
         p = subprocess.Popen([ray, "start", "--block", "--disable-usage-stats",
                               f"--dashboard-agent-listen-port={free_port()}", *args],
-                             stdout=f, stderr=subprocess.STDOUT, env=dict(env), start_new_session=True)
+                             stdout=f, stderr=subprocess.STDOUT, env=dict(env), process_group=0)
     deadline = time.monotonic() + timeout_s
     while "Ray runtime started" not in log.read_text(errors="replace"):
         if p.poll() is not None or time.monotonic() > deadline:
@@ -81,8 +84,10 @@ def local_cluster(workdir: Path, n_nodes: int = 2, cpus_per_node: int = 1, env: 
     workdir.mkdir(parents=True, exist_ok=True)
     # Ray's session files hold unix sockets, whose paths must stay under 108 bytes: a short folder of its own
     session_dir = Path(tempfile.mkdtemp(prefix="bopask-ray-"))
+    # RAY_worker_niceness=0: Ray's workers otherwise add 15 to their niceness, and on a machine shared with
+    # other work get a fraction of a local pool worker's CPU (nice 19 weighs 15 against nice 10's 110)
     env = {**(env if env is not None else os.environ), "RAY_USAGE_STATS_ENABLED": "0",
-           "RAY_AUTH_TOKEN": secrets.token_hex(32)}
+           "RAY_AUTH_TOKEN": secrets.token_hex(32), "RAY_worker_niceness": "0"}
     port = free_port()
     common = [f"--num-cpus={cpus_per_node}", f"--object-store-memory={object_store_bytes}",
               "--node-ip-address=127.0.0.1"]

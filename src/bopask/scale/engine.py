@@ -189,7 +189,9 @@ def _open_ray(workers: int, address: str | None, preload: Sequence[str]) -> Iter
             if address:
                 ray.init(address=address, **kw)
             else:
-                ray.init(num_cpus=max(1, workers), **kw)
+                # worker_niceness 0: Ray's default (+15) leaves its workers a fraction of the CPU a local
+                # pool's get wherever anything else runs; these run at this process's priority, as those do
+                ray.init(num_cpus=max(1, workers), _system_config={"worker_niceness": 0}, **kw)
             started = True
         try:
             # on a cluster, one actor per CPU it has; on a Ray started here, `workers`
