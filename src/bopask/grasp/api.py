@@ -20,7 +20,7 @@ from bopask.grasp.collision import box_hits, crop_near, gripper_reach_m, lowest_
 from bopask.grasp.gripper import FRANKA_HAND, Gripper, gripper_boxes
 from bopask.grasp.nms import nms, suppressed
 from bopask.grasp.sampler import GraspSet, SamplerParams, edge_flags, sample_grasps
-from bopask.grasp.single_view import ObjectCloud, complete_object, seen_empty
+from bopask.grasp.single_view import ObjectCloud, complete_object, seen_behind, seen_empty
 from bopask.grasp.types import Grasp
 from bopask.io.models import ObjectModel
 from bopask.plan.shadow import shadow_points
@@ -130,11 +130,13 @@ def _capture_cloud(layout: Layout, obj: SceneObject, cache: GraspCache) -> Objec
         vp = _viewpoint(layout)
         if vp is None:
             vp = obj.points_world.mean(0) + [0, 0, 1.0]  # no view: assume a camera above
-        carve = None
+        carve = behind = None
         if layout.views and layout.capture is not None and layout.capture.depth_m is not None:
-            carve = partial(seen_empty, depth_m=_trusted_depth(layout, obj), K=layout.views[0].K,
-                            T_cam_from_world=layout.views[0].T_cam_from_world)
-        clouds[obj.key] = complete_object(obj.points_world, vp, seen_empty_fn=carve)
+            view = layout.views[0]
+            carve = partial(seen_empty, depth_m=_trusted_depth(layout, obj), K=view.K,
+                            T_cam_from_world=view.T_cam_from_world)
+            behind = partial(seen_behind, depth_m=layout.capture.depth_m, K=view.K, T_cam_from_world=view.T_cam_from_world)
+        clouds[obj.key] = complete_object(obj.points_world, vp, seen_empty_fn=carve, seen_behind_fn=behind)
     return clouds[obj.key]
 
 

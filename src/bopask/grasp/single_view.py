@@ -221,12 +221,91 @@ def seen_empty(points_world: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_c
     return out
 
 
+CONTAIN_TOL_M = 0.005  # a measured point this far outside a solid of revolution's widest radius is not on it
+MAX_OUTSIDE = 0.05  # ... a handle may be; a box's top face reaching past the walls of its "revolution" is not
+# The axis of a solid of revolution lies in the plane through the camera that halves its outline: an outline
+# off-centre by more than this (or ASYM_FRAC of the radius) on most heights belongs to another shape.
+ASYM_MIN_M = 0.008
+ASYM_FRAC = 0.15
+SIL_BIN_M = 0.01
+
+
+def revolution_fits_view(points: np.ndarray, side_p: np.ndarray, centre_xy: np.ndarray, viewpoint: np.ndarray,
+                         seen_behind_fn: Callable[[np.ndarray], np.ndarray] | None = None) -> bool:
+    """Whether a solid of revolution about the vertical axis through centre_xy (2,) [m], its radius per height
+    bin of SIL_BIN_M the RMS of the side points side_p (S, 3) there, explains all of the object's points
+    (N, 3) [m, world] seen from viewpoint (3,): at most MAX_OUTSIDE of them farther than CONTAIN_TOL_M beyond
+    its widest radius, and its outline as seen from the camera centred on the object's: in the median height
+    bin, the axis off the middle of the points' angular extent (about the camera, in plan) by at most
+    max(ASYM_MIN_M, ASYM_FRAC · radius). A circle fitted to one face of a flattened bottle or a box's rounded
+    corner puts the axis off-centre, its silhouette reaching past the one the camera saw. Bins whose
+    predicted outline on the short side is behind another surface (`seen_behind_fn`: a neighbour hides it)
+    do not count; with the camera inside the radius in plan there is no outline to compare."""
+    rho_side = np.linalg.norm(side_p[:, :2] - centre_xy, axis=1)
+    b_side = np.floor(side_p[:, 2] / SIL_BIN_M).astype(np.int64)
+    b_all = np.floor(points[:, 2] / SIL_BIN_M).astype(np.int64)
+    bins = [(b, float(np.sqrt(np.mean(rho_side[b_side == b] ** 2)))) for b in np.unique(b_side)
+            if (b_side == b).sum() >= 5 and (b_all == b).sum() >= 5]
+    if not bins:
+        return True
+    r_max = max(r for _, r in bins)
+    if np.mean(np.linalg.norm(points[:, :2] - centre_xy, axis=1) > r_max + CONTAIN_TOL_M) > MAX_OUTSIDE:
+        return False
+    u = centre_xy - viewpoint[:2]
+    dist = float(np.linalg.norm(u))
+    if dist <= r_max:
+        return True
+    u /= dist
+    lat = np.array([-u[1], u[0]])
+    offsets, tips, radii = [], [], []
+    for b, r in bins:
+        q = points[b_all == b]
+        rel = q[:, :2] - viewpoint[:2]
+        ang = np.arctan2(rel @ lat, rel @ u)  # lateral angle about the camera, 0 towards the axis
+        half = np.arcsin(r / dist)
+        short_pos, short_neg = dist * (half - ang.max()), dist * (half + ang.min())
+        off = (short_pos - short_neg) / 2  # > 0: the predicted outline reaches past the points on the +lat side
+        sg = 1.0 if off > 0 else -1.0
+        sa, ca = r / dist, np.sqrt(1 - (r / dist) ** 2)
+        tips.append(np.r_[centre_xy + r * (-sa * u + sg * ca * lat), q[:, 2].mean()])
+        offsets.append(abs(off))
+        radii.append(r)
+    offsets, radii = np.asarray(offsets), np.asarray(radii)
+    counted = np.ones(len(offsets), bool)
+    if seen_behind_fn is not None:
+        counted = ~seen_behind_fn(np.asarray(tips))
+    if not counted.any():
+        return True
+    return bool(np.median(offsets[counted] - np.maximum(ASYM_MIN_M, ASYM_FRAC * radii[counted])) <= 0)
+
+
+def seen_behind(points_world: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_cam_from_world: np.ndarray
+                ) -> np.ndarray:
+    """(N,) bool: points (N, 3) [m, world] behind a surface the camera measured: the valid depth (H, W) [m] at
+    their pixel (intrinsics K (3, 3)) nearer than them by FREE_TOL_M + 3 σ. Outside the image: False."""
+    out = np.zeros(len(points_world), bool)
+    if len(points_world) == 0:
+        return out
+    p = transform_points(T_cam_from_world, points_world)
+    uv = np.round(project(p, K))
+    H, W = depth_m.shape
+    ok = (p[:, 2] > 0) & np.all(np.isfinite(uv), axis=1)
+    ok[ok] = (uv[ok, 0] >= 0) & (uv[ok, 0] < W) & (uv[ok, 1] >= 0) & (uv[ok, 1] < H)
+    z_seen = depth_m[uv[ok, 1].astype(int), uv[ok, 0].astype(int)]
+    known = np.isfinite(z_seen) & (z_seen > 0)
+    out[ok] = known & (np.where(known, z_seen, 0) < p[ok, 2] - FREE_TOL_M - 3 * noise_sigma_m(np.where(known, z_seen, 1)))
+    return out
+
+
 def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float = 0.004,
-                    seen_empty_fn: Callable[[np.ndarray], np.ndarray] | None = None) -> ObjectCloud:
+                    seen_empty_fn: Callable[[np.ndarray], np.ndarray] | None = None,
+                    seen_behind_fn: Callable[[np.ndarray], np.ndarray] | None = None) -> ObjectCloud:
     """An object's observed points (N, 3) [m, world] with reliable normals, plus the hidden side of the
     fitted primitive wherever no reliable measurement is near or the surface faces away from the camera,
     and not where `seen_empty_fn` (world points (M, 3) → (M,) bool, e.g. `seen_empty`) says the camera saw
-    through. viewpoint: the camera centre (3,) in the world frame."""
+    through. A revolution is the primitive only where it fits the view (`revolution_fits_view`, which asks
+    `seen_behind_fn`, e.g. `seen_behind`, where another surface hides its outline). viewpoint: the camera
+    centre (3,) in the world frame."""
     pts = points[points[:, 2] > MIN_Z_M]
     n, ok = local_normals(pts, viewpoint)
     obs_p, obs_n = pts[ok], n[ok]
@@ -234,6 +313,9 @@ def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float 
     if len(obs_p):
         centre = fit_vertical_axis(obs_p, obs_n)
         centre = axis_from_normals(obs_p, obs_n) if centre is None else centre
+    if centre is not None and not revolution_fits_view(pts, obs_p[np.abs(obs_n[:, 2]) < 0.7], centre, viewpoint,
+                                                       seen_behind_fn):
+        centre = None
     if centre is not None:
         hid_p, hid_n = revolve(obs_p, outer_normals(obs_p, obs_n, centre), centre)
         primitive = "revolution"
