@@ -20,7 +20,7 @@ from bopask.grasp.collision import box_hits, crop_near, gripper_reach_m, lowest_
 from bopask.grasp.gripper import FRANKA_HAND, Gripper, gripper_boxes
 from bopask.grasp.nms import nms, suppressed
 from bopask.grasp.sampler import GraspSet, SamplerParams, edge_flags, sample_grasps
-from bopask.grasp.single_view import ObjectCloud, complete_object, seen_behind, seen_empty
+from bopask.grasp.single_view import ObjectCloud, complete_object, outside_outline, seen_behind, seen_empty
 from bopask.grasp.types import Grasp
 from bopask.io.models import ObjectModel
 from bopask.plan.shadow import shadow_points
@@ -130,13 +130,17 @@ def _capture_cloud(layout: Layout, obj: SceneObject, cache: GraspCache) -> Objec
         vp = _viewpoint(layout)
         if vp is None:
             vp = obj.points_world.mean(0) + [0, 0, 1.0]  # no view: assume a camera above
-        carve = behind = None
+        carve = behind = outside = None
         if layout.views and layout.capture is not None and layout.capture.depth_m is not None:
             view = layout.views[0]
-            carve = partial(seen_empty, depth_m=_trusted_depth(layout, obj), K=view.K,
-                            T_cam_from_world=view.T_cam_from_world)
-            behind = partial(seen_behind, depth_m=layout.capture.depth_m, K=view.K, T_cam_from_world=view.T_cam_from_world)
-        clouds[obj.key] = complete_object(obj.points_world, vp, seen_empty_fn=carve, seen_behind_fn=behind)
+            depth, K, T_cw = layout.capture.depth_m, view.K, view.T_cam_from_world
+            carve = partial(seen_empty, depth_m=_trusted_depth(layout, obj), K=K, T_cam_from_world=T_cw)
+            behind = partial(seen_behind, depth_m=depth, K=K, T_cam_from_world=T_cw)
+            if layout.capture.instance_mask is not None:
+                outside = partial(outside_outline, mask=layout.capture.instance_mask == obj.obj_id, depth_m=depth, K=K,
+                                  T_cam_from_world=T_cw)
+        clouds[obj.key] = complete_object(obj.points_world, vp, seen_empty_fn=carve, seen_behind_fn=behind,
+                                          outside_fn=outside)
     return clouds[obj.key]
 
 
@@ -289,8 +293,8 @@ def _obstacle_tree(layout: Layout, obj: SceneObject, cfg: GraspConfig, cache: Gr
         cloud = _capture_cloud(layout, obj, cache)
         pts = cloud.points
         vp = _viewpoint(layout)
-        # A prism's hidden back is a guess, measured support or not; a fitted axis needs no shadow.
-        guessed = cloud.primitive == "prism" or (cloud.supported is not None and not cloud.supported.all())
+        # A prism's or a mirror's hidden back is a guess, measured support or not; a fitted axis needs no shadow.
+        guessed = cloud.primitive in ("prism", "mirror") or (cloud.supported is not None and not cloud.supported.all())
         if guessed and vp is not None and obj.points_world is not None and len(obj.points_world):
             extent = min(float(np.ptp(pts[:, :2], axis=0).max()), cfg.shadow_m) if len(pts) else cfg.shadow_m
             shadow = shadow_points(obj.points_world, vp, extent, SHADOW_STEP_M)

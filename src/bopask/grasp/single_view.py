@@ -38,7 +38,7 @@ class ObjectCloud:
     points: np.ndarray  # (N, 3) reliable observed points, then hypothesised hidden ones
     normals: np.ndarray  # (N, 3) unit outward normals
     observed: np.ndarray  # (N,) bool: True for measured points
-    primitive: str  # "revolution" | "prism" | "none"
+    primitive: str  # "revolution" | "mirror" | "prism" | "none"
     supported: np.ndarray | None = None  # (N,) bool: measured, or hidden where the evidence fixes it (None: all)
 
 
@@ -194,22 +194,28 @@ FREE_TOL_M = 0.005  # a hidden point this much (plus 3 σ of depth noise) in fro
 FREE_WINDOW_PX = 5  # ... the nearest depth over this window: at a silhouette, depth and mask disagree by a pixel or two
 
 
+def _in_image(points_world: np.ndarray, shape: tuple[int, int], K: np.ndarray, T_cam_from_world: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Which points (N, 3) [m, world] project into an image of shape (H, W) (N,) bool, and for those their
+    pixel columns, rows (int) and depths [m]."""
+    p = transform_points(T_cam_from_world, points_world) if len(points_world) else np.zeros((0, 3))
+    uv = np.round(project(p, K)) if len(p) else np.zeros((0, 2))
+    H, W = shape
+    ok = (p[:, 2] > 0) & np.all(np.isfinite(uv), axis=1)
+    ok[ok] = (uv[ok, 0] >= 0) & (uv[ok, 0] < W) & (uv[ok, 1] >= 0) & (uv[ok, 1] < H)
+    return ok, uv[ok, 0].astype(int), uv[ok, 1].astype(int), p[ok, 2]
+
+
 def seen_empty(points_world: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_cam_from_world: np.ndarray
                ) -> np.ndarray:
     """(N,) bool: points (N, 3) [m, world] in space the camera saw through: in front, by FREE_TOL_M + 3 σ,
     of the nearest valid depth (H, W) [m] within FREE_WINDOW_PX of their pixel (intrinsics K (3, 3)).
     Points outside the image or over missing depth are not known to be empty."""
     out = np.zeros(len(points_world), bool)
-    if len(points_world) == 0:
-        return out
-    p = transform_points(T_cam_from_world, points_world)
-    uv = np.round(project(p, K))
-    H, W = depth_m.shape
-    ok = (p[:, 2] > 0) & np.all(np.isfinite(uv), axis=1)
-    ok[ok] = (uv[ok, 0] >= 0) & (uv[ok, 0] < W) & (uv[ok, 1] >= 0) & (uv[ok, 1] < H)
+    ok, u, v, z = _in_image(points_world, depth_m.shape, K, T_cam_from_world)
     if not ok.any():
         return out
-    u, v = uv[ok, 0].astype(int), uv[ok, 1].astype(int)
+    H, W = depth_m.shape
     r = FREE_WINDOW_PX // 2
     lo_u, hi_u, lo_v, hi_v = max(0, u.min() - r), min(W, u.max() + r + 1), max(0, v.min() - r), min(H, v.max() + r + 1)
     crop = depth_m[lo_v:hi_v, lo_u:hi_u]
@@ -217,7 +223,7 @@ def seen_empty(points_world: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_c
     z_seen = near[v - lo_v, u - lo_u]
     known = np.isfinite(z_seen)
     z_seen = np.where(known, z_seen, 0.0)
-    out[ok] = known & (p[ok, 2] < z_seen - FREE_TOL_M - 3 * noise_sigma_m(z_seen))
+    out[ok] = known & (z < z_seen - FREE_TOL_M - 3 * noise_sigma_m(z_seen))
     return out
 
 
@@ -230,53 +236,72 @@ ASYM_FRAC = 0.15
 SIL_BIN_M = 0.01
 
 
-def revolution_fits_view(points: np.ndarray, side_p: np.ndarray, centre_xy: np.ndarray, viewpoint: np.ndarray,
-                         seen_behind_fn: Callable[[np.ndarray], np.ndarray] | None = None) -> bool:
-    """Whether a solid of revolution about the vertical axis through centre_xy (2,) [m], its radius per height
-    bin of SIL_BIN_M the RMS of the side points side_p (S, 3) there, explains all of the object's points
-    (N, 3) [m, world] seen from viewpoint (3,): at most MAX_OUTSIDE of them farther than CONTAIN_TOL_M beyond
-    its widest radius, and its outline as seen from the camera centred on the object's: in the median height
-    bin, the axis off the middle of the points' angular extent (about the camera, in plan) by at most
-    max(ASYM_MIN_M, ASYM_FRAC · radius). A circle fitted to one face of a flattened bottle or a box's rounded
-    corner puts the axis off-centre, its silhouette reaching past the one the camera saw. Bins whose
-    predicted outline on the short side is behind another surface (`seen_behind_fn`: a neighbour hides it)
-    do not count; with the camera inside the radius in plan there is no outline to compare."""
-    rho_side = np.linalg.norm(side_p[:, :2] - centre_xy, axis=1)
+def _bin_radii(points: np.ndarray, side_p: np.ndarray, centre_xy: np.ndarray) -> list[tuple[int, float]]:
+    """(height bin, radius [m]) per SIL_BIN_M bin holding 5 side points (S, 3) and 5 points (N, 3): the side
+    points' RMS distance from the vertical axis through centre_xy (2,)."""
+    rho = np.linalg.norm(side_p[:, :2] - centre_xy, axis=1)
     b_side = np.floor(side_p[:, 2] / SIL_BIN_M).astype(np.int64)
     b_all = np.floor(points[:, 2] / SIL_BIN_M).astype(np.int64)
-    bins = [(b, float(np.sqrt(np.mean(rho_side[b_side == b] ** 2)))) for b in np.unique(b_side)
+    return [(int(b), float(np.sqrt(np.mean(rho[b_side == b] ** 2)))) for b in np.unique(b_side)
             if (b_side == b).sum() >= 5 and (b_all == b).sum() >= 5]
+
+
+def inside_revolution(points: np.ndarray, side_p: np.ndarray, centre_xy: np.ndarray) -> bool:
+    """Whether the object's points (N, 3) [m, world] lie in the solid of revolution about the vertical axis
+    through centre_xy (2,) that its side points side_p (S, 3) fix (`_bin_radii`): at most MAX_OUTSIDE of them
+    farther than CONTAIN_TOL_M beyond its widest radius (a handle; not a box's top reaching past the walls its
+    circle was fitted to)."""
+    bins = _bin_radii(points, side_p, centre_xy)
     if not bins:
         return True
     r_max = max(r for _, r in bins)
-    if np.mean(np.linalg.norm(points[:, :2] - centre_xy, axis=1) > r_max + CONTAIN_TOL_M) > MAX_OUTSIDE:
-        return False
+    return bool(np.mean(np.linalg.norm(points[:, :2] - centre_xy, axis=1) > r_max + CONTAIN_TOL_M) <= MAX_OUTSIDE)
+
+
+def outline_centred(points: np.ndarray, side_p: np.ndarray, centre_xy: np.ndarray, viewpoint: np.ndarray,
+                    seen_behind_fn: Callable[[np.ndarray], np.ndarray] | None = None) -> bool:
+    """Whether the solid of revolution about the vertical axis through centre_xy (2,) [m] that the side points
+    side_p (S, 3) fix (`_bin_radii`) has, seen from viewpoint (3,), the outline of the object's points (N, 3)
+    [m, world]: in the median height bin its axis off the middle of their angular extent (about the camera, in
+    plan) by at most max(ASYM_MIN_M, ASYM_FRAC · radius). A circle fitted to one face of a flattened bottle or
+    a box's rounded corner puts the axis off-centre, its silhouette reaching past the one the camera saw. Bins
+    whose predicted outline on the short side is behind another surface (`seen_behind_fn`: a neighbour hides
+    it) do not count; with the camera inside the radius in plan there is no outline to compare."""
+    bins = _bin_radii(points, side_p, centre_xy)
     u = centre_xy - viewpoint[:2]
     dist = float(np.linalg.norm(u))
-    if dist <= r_max:
+    if not bins or dist <= max(r for _, r in bins):
         return True
     u /= dist
     lat = np.array([-u[1], u[0]])
+    b_all = np.floor(points[:, 2] / SIL_BIN_M).astype(np.int64)
     offsets, tips, radii = [], [], []
     for b, r in bins:
         q = points[b_all == b]
         rel = q[:, :2] - viewpoint[:2]
         ang = np.arctan2(rel @ lat, rel @ u)  # lateral angle about the camera, 0 towards the axis
         half = np.arcsin(r / dist)
-        short_pos, short_neg = dist * (half - ang.max()), dist * (half + ang.min())
-        off = (short_pos - short_neg) / 2  # > 0: the predicted outline reaches past the points on the +lat side
-        sg = 1.0 if off > 0 else -1.0
-        sa, ca = r / dist, np.sqrt(1 - (r / dist) ** 2)
-        tips.append(np.r_[centre_xy + r * (-sa * u + sg * ca * lat), q[:, 2].mean()])
+        off = (dist * (half - ang.max()) - dist * (half + ang.min())) / 2  # > 0: reaching past on the +lat side
+        sa, sg = r / dist, 1.0 if off > 0 else -1.0
+        tips.append(np.r_[centre_xy + r * (-sa * u + sg * np.sqrt(1 - sa * sa) * lat), q[:, 2].mean()])
         offsets.append(abs(off))
         radii.append(r)
-    offsets, radii = np.asarray(offsets), np.asarray(radii)
-    counted = np.ones(len(offsets), bool)
-    if seen_behind_fn is not None:
-        counted = ~seen_behind_fn(np.asarray(tips))
+    counted = np.ones(len(offsets), bool) if seen_behind_fn is None else ~seen_behind_fn(np.asarray(tips))
     if not counted.any():
         return True
-    return bool(np.median(offsets[counted] - np.maximum(ASYM_MIN_M, ASYM_FRAC * radii[counted])) <= 0)
+    excess = np.asarray(offsets)[counted] - np.maximum(ASYM_MIN_M, ASYM_FRAC * np.asarray(radii)[counted])
+    return bool(np.median(excess) <= 0)
+
+
+def mirrored(points: np.ndarray, normals: np.ndarray, viewpoint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Copies of points and unit normals (N, 3) mirrored about the vertical plane facing the camera (its
+    normal the horizontal direction from viewpoint (3,) to the points' centroid) through the rearmost point:
+    the hidden back of an object symmetric front to back (a bottle, a flattened can), at least as deep as
+    what was seen of it. Returns (N, 3), (N, 3)."""
+    m = points[:, :2].mean(0) - viewpoint[:2]
+    m = np.r_[m / max(float(np.linalg.norm(m)), 1e-12), 0.0]
+    d = points @ m
+    return points + 2 * (d.max() - d)[:, None] * m, normals - 2 * (normals @ m)[:, None] * m
 
 
 def seen_behind(points_world: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_cam_from_world: np.ndarray
@@ -284,28 +309,29 @@ def seen_behind(points_world: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_
     """(N,) bool: points (N, 3) [m, world] behind a surface the camera measured: the valid depth (H, W) [m] at
     their pixel (intrinsics K (3, 3)) nearer than them by FREE_TOL_M + 3 σ. Outside the image: False."""
     out = np.zeros(len(points_world), bool)
-    if len(points_world) == 0:
-        return out
-    p = transform_points(T_cam_from_world, points_world)
-    uv = np.round(project(p, K))
-    H, W = depth_m.shape
-    ok = (p[:, 2] > 0) & np.all(np.isfinite(uv), axis=1)
-    ok[ok] = (uv[ok, 0] >= 0) & (uv[ok, 0] < W) & (uv[ok, 1] >= 0) & (uv[ok, 1] < H)
-    z_seen = depth_m[uv[ok, 1].astype(int), uv[ok, 0].astype(int)]
+    ok, u, v, z = _in_image(points_world, depth_m.shape, K, T_cam_from_world)
+    z_seen = depth_m[v, u]
     known = np.isfinite(z_seen) & (z_seen > 0)
-    out[ok] = known & (np.where(known, z_seen, 0) < p[ok, 2] - FREE_TOL_M - 3 * noise_sigma_m(np.where(known, z_seen, 1)))
+    z_seen = np.where(known, z_seen, 0.0)
+    out[ok] = known & (z_seen < z - FREE_TOL_M - 3 * noise_sigma_m(z_seen))
     return out
 
 
 def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float = 0.004,
                     seen_empty_fn: Callable[[np.ndarray], np.ndarray] | None = None,
-                    seen_behind_fn: Callable[[np.ndarray], np.ndarray] | None = None) -> ObjectCloud:
+                    seen_behind_fn: Callable[[np.ndarray], np.ndarray] | None = None,
+                    outside_fn: Callable[[np.ndarray], np.ndarray] | None = None) -> ObjectCloud:
     """An object's observed points (N, 3) [m, world] with reliable normals, plus the hidden side of the
     fitted primitive wherever no reliable measurement is near or the surface faces away from the camera,
     and not where `seen_empty_fn` (world points (M, 3) → (M,) bool, e.g. `seen_empty`) says the camera saw
-    through. A revolution is the primitive only where it fits the view (`revolution_fits_view`, which asks
-    `seen_behind_fn`, e.g. `seen_behind`, where another surface hides its outline). viewpoint: the camera
-    centre (3,) in the world frame."""
+    through. viewpoint: the camera centre (3,) in the world frame.
+
+    Sides on a vertical axis (a circle or their normals) make a revolution where the object's points lie in
+    it (`inside_revolution`) and its outline is the one seen (`outline_centred`, which asks `seen_behind_fn`,
+    e.g. `seen_behind`, where another surface hides it); a curved face whose circle is off-centre of the
+    outline is mirrored to the back (`mirrored`: a bottle's flattened body), its copies kept only where
+    `outside_fn` ((M, 3) → (M,) bool) does not put them outside the object's outline in the image (the mirror's
+    plane is a guess: what the outline bounds is all it can be); anything else is a prism."""
     pts = points[points[:, 2] > MIN_Z_M]
     n, ok = local_normals(pts, viewpoint)
     obs_p, obs_n = pts[ok], n[ok]
@@ -313,12 +339,14 @@ def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float 
     if len(obs_p):
         centre = fit_vertical_axis(obs_p, obs_n)
         centre = axis_from_normals(obs_p, obs_n) if centre is None else centre
-    if centre is not None and not revolution_fits_view(pts, obs_p[np.abs(obs_n[:, 2]) < 0.7], centre, viewpoint,
-                                                       seen_behind_fn):
-        centre = None
-    if centre is not None:
+    side_p = obs_p[np.abs(obs_n[:, 2]) < 0.7]
+    primitive = "prism"
+    if centre is not None and inside_revolution(pts, side_p, centre):
+        primitive = "revolution" if outline_centred(pts, side_p, centre, viewpoint, seen_behind_fn) else "mirror"
+    if primitive == "revolution":
         hid_p, hid_n = revolve(obs_p, outer_normals(obs_p, obs_n, centre), centre)
-        primitive = "revolution"
+    elif primitive == "mirror":
+        hid_p, hid_n = mirrored(obs_p, obs_n, viewpoint)
     else:
         hid_p, hid_n = prism_walls(pts, spacing_m) if len(pts) >= 3 else (np.zeros((0, 3)), np.zeros((0, 3)))
         primitive = "prism" if len(hid_p) else "none"
@@ -328,6 +356,8 @@ def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float 
         sel = (facing_away | far) & (hid_p[:, 2] > MIN_Z_M)
         if seen_empty_fn is not None and sel.any():
             sel[sel] = ~seen_empty_fn(hid_p[sel])
+        if primitive == "mirror" and outside_fn is not None and sel.any():
+            sel[sel] = ~outside_fn(hid_p[sel])
         hid_p, hid_n = voxel_down_normals(hid_p[sel], hid_n[sel], spacing_m)
     supported = np.ones(len(hid_p), bool)
     if primitive == "prism":
@@ -336,6 +366,19 @@ def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float 
     Nn = np.concatenate([obs_n, hid_n])
     observed = np.concatenate([np.ones(len(obs_p), bool), np.zeros(len(hid_p), bool)])
     return ObjectCloud(P, Nn, observed, primitive, np.concatenate([np.ones(len(obs_p), bool), supported]))
+
+
+def outside_outline(points_world: np.ndarray, mask: np.ndarray, depth_m: np.ndarray, K: np.ndarray,
+                    T_cam_from_world: np.ndarray, grow_px: int = 2) -> np.ndarray:
+    """(N,) bool: points (N, 3) [m, world] projecting outside an object's mask (H, W) bool grown by grow_px
+    (its outline is a pixel or two off) and not behind a surface measured there (`seen_behind` on depth_m):
+    the camera would have seen them as part of the object. Points outside the image: False."""
+    from scipy.ndimage import binary_dilation
+
+    out = np.zeros(len(points_world), bool)
+    ok, u, v, _ = _in_image(points_world, mask.shape, K, T_cam_from_world)
+    out[ok] = ~binary_dilation(mask, iterations=grow_px)[v, u]
+    return out & ~seen_behind(points_world, depth_m, K, T_cam_from_world)
 
 
 def prism_support(hidden: np.ndarray, obs_p: np.ndarray, obs_n: np.ndarray, points: np.ndarray,
