@@ -163,13 +163,12 @@ def test_seen_empty_carves_what_the_camera_saw_through() -> None:
     assert seen_empty(pts, depth, K, invert_T(T_world_from_cam)).tolist() == [True, False, False]
 
 
-def test_revolution_only_where_it_holds_the_points_and_has_the_outline_seen() -> None:
+def test_revolution_only_where_its_outline_is_the_one_seen() -> None:
     """Seen from a camera 0.45 m away along −y: a 35 mm can's front half fits; a 50 mm circle through one
     face of a flattened bottle (the points cover −20°..85° of it about its axis: its outline would reach
     33 mm past the one seen) does not, unless a neighbour hides that side (`seen_behind_fn`), and the bottle
-    is completed by its mirror image behind it; a box's top face reaching 20 mm past its fitted walls is
-    outside the solid."""
-    from bopask.grasp.single_view import inside_revolution, outline_centred
+    is completed by its mirror image behind it."""
+    from bopask.grasp.single_view import outline_centred
 
     cam = np.array([0.0, -0.45, 0.3])
     z = np.arange(0.005, 0.1, 0.004)
@@ -180,9 +179,9 @@ def test_revolution_only_where_it_holds_the_points_and_has_the_outline_seen() ->
         return np.stack([r * np.cos(tt.ravel()), r * np.sin(tt.ravel()), zz.ravel()], 1)
 
     can = arc(0.035, -85, 85)
-    assert inside_revolution(can, can, np.zeros(2)) and outline_centred(can, can, np.zeros(2), cam)
+    assert outline_centred(can, can, np.zeros(2), cam)
     face = arc(0.05, -20, 85)
-    assert inside_revolution(face, face, np.zeros(2)) and not outline_centred(face, face, np.zeros(2), cam)
+    assert not outline_centred(face, face, np.zeros(2), cam)
     assert outline_centred(face, face, np.zeros(2), cam, seen_behind_fn=lambda p: np.ones(len(p), bool))
     cloud = complete_object(face + [0, 0.05, 0], viewpoint=cam, spacing_m=0.004)
     assert cloud.primitive == "mirror"
@@ -190,7 +189,3 @@ def test_revolution_only_where_it_holds_the_points_and_has_the_outline_seen() ->
     # Behind the rearmost point seen (with a reliable normal: not at the grazing end), as deep again as the face.
     assert len(back) > 50 and back[:, 1].min() > seen[:, 1].max() - 0.004
     assert abs(np.ptp(np.concatenate([seen, back])[:, 1]) - 2 * np.ptp(seen[:, 1])) < 0.004
-    gx, gy = np.meshgrid(np.arange(-0.05, 0.05, 0.004), np.arange(-0.05, 0.05, 0.004))
-    top = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, 0.1)])
-    walls = arc(0.03, -85, 85)
-    assert not inside_revolution(np.concatenate([walls, top]), walls, np.zeros(2))

@@ -22,9 +22,8 @@ MASKED = ("sixdof_graspnet_demo", "gqcnn_primesense", "graspnet1b_kinect")
 # Measured now (holdable objects without a grasp, and why): the strict xfails below name them.
 MISSING = {"gqcnn_primesense": "single_object_1: no antipodal pair on its completed cloud",
            "graspnet1b_kinect": "4 of 8 without a grasp: banana and lying bottle 62 (every candidate meets the "
-                                "table), bottle 39 (all candidates collide with touching neighbours), block 27 (a prism "
-                                "now, its top reaching past its circle's walls; no antipodal pair: its front walls, seen "
-                                "at a grazing angle, are dropped beside the top face's edge)"}
+                                "table), bottle 39 (all candidates collide with touching neighbours), block 27 (no "
+                                "antipodal pair on its revolution, nor on its prism)"}
 FAILING_TOP5: dict[str, str] = {}
 
 

@@ -227,8 +227,6 @@ def seen_empty(points_world: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_c
     return out
 
 
-CONTAIN_TOL_M = 0.005  # a measured point this far outside a solid of revolution's widest radius is not on it
-MAX_OUTSIDE = 0.05  # ... a handle may be; a box's top face reaching past the walls of its "revolution" is not
 # The axis of a solid of revolution lies in the plane through the camera that halves its outline: an outline
 # off-centre by more than this (or ASYM_FRAC of the radius) on most heights belongs to another shape.
 ASYM_MIN_M = 0.008
@@ -244,18 +242,6 @@ def _bin_radii(points: np.ndarray, side_p: np.ndarray, centre_xy: np.ndarray) ->
     b_all = np.floor(points[:, 2] / SIL_BIN_M).astype(np.int64)
     return [(int(b), float(np.sqrt(np.mean(rho[b_side == b] ** 2)))) for b in np.unique(b_side)
             if (b_side == b).sum() >= 5 and (b_all == b).sum() >= 5]
-
-
-def inside_revolution(points: np.ndarray, side_p: np.ndarray, centre_xy: np.ndarray) -> bool:
-    """Whether the object's points (N, 3) [m, world] lie in the solid of revolution about the vertical axis
-    through centre_xy (2,) that its side points side_p (S, 3) fix (`_bin_radii`): at most MAX_OUTSIDE of them
-    farther than CONTAIN_TOL_M beyond its widest radius (a handle; not a box's top reaching past the walls its
-    circle was fitted to)."""
-    bins = _bin_radii(points, side_p, centre_xy)
-    if not bins:
-        return True
-    r_max = max(r for _, r in bins)
-    return bool(np.mean(np.linalg.norm(points[:, :2] - centre_xy, axis=1) > r_max + CONTAIN_TOL_M) <= MAX_OUTSIDE)
 
 
 def outline_centred(points: np.ndarray, side_p: np.ndarray, centre_xy: np.ndarray, viewpoint: np.ndarray,
@@ -326,9 +312,9 @@ def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float 
     and not where `seen_empty_fn` (world points (M, 3) → (M,) bool, e.g. `seen_empty`) says the camera saw
     through. viewpoint: the camera centre (3,) in the world frame.
 
-    Sides on a vertical axis (a circle or their normals) make a revolution where the object's points lie in
-    it (`inside_revolution`) and its outline is the one seen (`outline_centred`, which asks `seen_behind_fn`,
-    e.g. `seen_behind`, where another surface hides it); a curved face whose circle is off-centre of the
+    Sides on a vertical axis (a circle or their normals) make a revolution where its outline is the one seen
+    (`outline_centred`, which asks `seen_behind_fn`, e.g. `seen_behind`, where another surface hides it); a
+    curved face whose circle is off-centre of the
     outline is mirrored to the back (`mirrored`: a bottle's flattened body), its copies kept only where
     `outside_fn` ((M, 3) → (M,) bool) does not put them outside the object's outline in the image (the mirror's
     plane is a guess: what the outline bounds is all it can be); anything else is a prism."""
@@ -341,7 +327,7 @@ def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float 
         centre = axis_from_normals(obs_p, obs_n) if centre is None else centre
     side_p = obs_p[np.abs(obs_n[:, 2]) < 0.7]
     primitive = "prism"
-    if centre is not None and inside_revolution(pts, side_p, centre):
+    if centre is not None:
         primitive = "revolution" if outline_centred(pts, side_p, centre, viewpoint, seen_behind_fn) else "mirror"
     if primitive == "revolution":
         hid_p, hid_n = revolve(obs_p, outer_normals(obs_p, obs_n, centre), centre)
