@@ -151,7 +151,7 @@ def test_seen_empty_carves_what_the_camera_saw_through() -> None:
     """A camera 1 m above a table (depth 1.0 m everywhere, a hole of missing depth): a point 5 cm above the table
     is in seen-empty space, one 2 mm above it (within the noise) and one under the hole are not."""
     from bopask.geometry import invert_T, make_T
-    from bopask.grasp.single_view import seen_empty
+    from bopask.grasp.single_view import seen_behind, seen_empty
 
     K = np.array([[500.0, 0, 50], [0, 500.0, 50], [0, 0, 1]])
     depth = np.ones((100, 100))
@@ -161,6 +161,10 @@ def test_seen_empty_carves_what_the_camera_saw_through() -> None:
     u_hole = 80
     pts = np.array([[0.0, 0.0, 0.05], [0.0, 0.0, 0.002], [(u_hole - 50) * 0.95 / 500, 0.0, 0.05]])
     assert seen_empty(pts, depth, K, invert_T(T_world_from_cam)).tolist() == [True, False, False]
+    # Under the table (5 cm behind the depth seen) a point is behind a measured surface; over the hole it is not known.
+    below = pts * [1, 1, -1]
+    assert seen_behind(below, depth, K, invert_T(T_world_from_cam)).tolist() == [True, False, False]
+    assert not seen_behind(pts, depth, K, invert_T(T_world_from_cam)).any()
 
 
 def test_revolution_only_where_its_outline_is_the_one_seen() -> None:
