@@ -111,7 +111,6 @@ CAPTURE: dict[str, tuple[Callable[[Path], None], str, str]] = {
     "mask of floats": (lambda c: Image.fromarray(_arr(c, "mask.png").astype(np.float32) + 0.5).save(
         c / "mask.png", format="TIFF"), "mask.png", "integer"),
     "mask.png a folder": (lambda c: ((c / "mask.png").unlink(), (c / "mask.png").mkdir()), "mask.png", "folder"),
-    "labels empty names": (lambda c: _labels(c, '{"1": "", "2": "  ", "3": "c"}'), "labels.json", "non-empty"),
     "labels non-string values": (lambda c: _labels(c, '{"1": 5, "2": null, "3": ["x"]}'), "labels.json", "text"),
     "labels padded id": (lambda c: _labels(c, '{" 1": "a", "01": "b"}'), "labels.json", "' 1'"),
     "labels negative id": (lambda c: _labels(c, '{"-1": "a"}'), "labels.json", "'-1'"),

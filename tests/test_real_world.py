@@ -76,13 +76,28 @@ def test_path_ends_over_the_objects_centres(real_root):
 
 
 def test_ask_without_mask_asks_every_type_the_facts_allow(real_root, tmp_path):
-    """`ask` on the GraspNet frame with mask.png hidden: pose, trajectory (among the few objects that can be
-    picked; none were asked before), spatial and depth questions, naming objects by what the image shows,
-    never by number (grasp questions need a top grasp whose image points are inside the image: the grasp
-    code's; no object's every grasp is blocked there: no rearrangement)."""
+    """`ask` on the GraspNet frame with mask.png hidden: pose, grasp, trajectory (among the few objects that
+    can be picked), spatial and depth questions, naming objects by what the image shows, never by number.
+    Each grasp question's object is one of GraspNet-1Billion's (its 6D pose's origin, projected, lies inside
+    the segmented instance the record names: not a patch of table or a shadow), and its points lie inside
+    the image (measured: 3 grasp questions, on the toy elephant, the cup and the Cheez-It box)."""
+    from bopask.geometry import project
     from bopask.qa.ask import AskConfig, ask
+    from bopask.world.unmasked import segment_capture
     from helpers_real import hidden_copy
 
-    recs = ask(AskConfig(hidden_copy(real_root / "graspnet1b_kinect" / "example_0000", tmp_path / "cap")))
-    assert {r["type"] for r in recs} >= {"pose", "trajectory", "spatial", "depth"}
+    folder = real_root / "graspnet1b_kinect" / "example_0000"
+    cap = hidden_copy(folder, tmp_path / "cap")
+    recs = ask(AskConfig(cap))
+    assert {r["type"] for r in recs} >= {"pose", "grasp", "trajectory", "spatial", "depth"}
     assert all("object 1" not in r["question"] and "number" not in r["question"] for r in recs)
+    ids = segment_capture(load_capture(cap)).instance_mask
+    K = np.asarray(json.loads((folder / "camera.json").read_text())["cam_K"], float).reshape(3, 3)
+    origins = np.rint(project(np.array([o["t"] for o in json.loads((folder / "gt.json").read_text())["objects"]]),
+                              K)).astype(int)
+    holds_gt = {int(ids[v, u]) for u, v in origins if 0 <= v < ids.shape[0] and 0 <= u < ids.shape[1]} - {0}
+    grasps = [r for r in recs if r["type"] == "grasp"]
+    assert grasps and all(r["target"]["obj_id"] in holds_gt for r in grasps), (holds_gt, grasps)
+    for r in grasps:
+        uv = np.array(list(r["target"]["points_2d"].values()))
+        assert np.all((uv >= 0) & (uv < [ids.shape[1], ids.shape[0]]))

@@ -127,15 +127,16 @@ def _mask(path: Path, size: tuple[int, int]) -> np.ndarray:
 
 
 def _labels(path: Path) -> dict[int, str]:
-    """labels.json as {instance id: description}; InputError unless keys are plain ids and values non-empty text."""
+    """labels.json as {instance id: description}; InputError unless keys are plain ids and values text (an
+    empty one names nothing: the object is described from the image, as one without a label)."""
     raw = read_json(path)
     if not isinstance(raw, dict):
         raise InputError('must map instance ids to descriptions: {"1": "..."}', path)
     labels = {}
     for k, v in raw.items():
         iid = int_key(k, "instance id", path)
-        if not isinstance(v, str) or not v.strip():
-            raise InputError(f"description of instance {k} must be non-empty text, got {v!r}", path)
+        if not isinstance(v, str):
+            raise InputError(f"description of instance {k} must be text, got {v!r}", path)
         labels[iid] = v.strip()
     return labels
 

@@ -9,19 +9,33 @@ from scipy import ndimage
 # Hue sectors [deg] of the colour names, as people name saturated colours (red wraps around 0).
 _HUES = ((15, "red"), (40, "orange"), (70, "yellow"), (165, "green"), (255, "blue"), (290, "purple"),
          (335, "pink"), (360, "red"))
-MIN_SATURATION = 0.25  # below: a grey, named by its value alone
+MIN_CHROMA = 15.0  # CIELAB chroma below which a colour is a grey, named by its value alone
 SIZE_CLASSES_M = ((0.06, "small"), (0.15, "medium-sized"), (np.inf, "large"))  # largest extent below each bound
 
 
+def cielab(rgb: np.ndarray) -> np.ndarray:
+    """CIELAB (H, W, 3) float32 of an sRGB image (H, W, 3) uint8 (D65 white)."""
+    c = rgb.astype(np.float32) / 255.0
+    lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    M = np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]], np.float32)
+    xyz = lin @ M.T / np.array([0.95047, 1.0, 1.08883], np.float32)
+    f = np.where(xyz > 216 / 24389, np.cbrt(xyz), (24389 / 27 * xyz + 16) / 116)
+    return np.stack([116 * f[..., 1] - 16, 500 * (f[..., 0] - f[..., 1]), 200 * (f[..., 1] - f[..., 2])], -1)
+
+
 def colour_name(rgb_pixels: np.ndarray) -> str:
-    """Name of the dominant colour of pixels (N, 3) uint8: the hue sector of their median (HSV) when saturated,
-    else white / grey / black by value; dark orange is brown."""
+    """Name of the dominant colour of pixels (N, 3) uint8: the hue sector of their median (HSV) when it is
+    coloured, else white / grey / black by value; dark orange is brown. Coloured: CIELAB chroma of at least
+    MIN_CHROMA and, when dark (L* under 35), more chroma than lightness (a camera's colour cast tints a
+    black object olive or blue, not as strongly as a dark colour is coloured)."""
     if len(rgb_pixels) == 0:
         return "dark"
-    c = np.median(rgb_pixels.astype(float) / 255.0, axis=0)
+    med = np.median(rgb_pixels.astype(float), axis=0)
+    c = med / 255.0
     v, lo = float(c.max()), float(c.min())
-    s = (v - lo) / v if v > 0 else 0.0
-    if s < MIN_SATURATION or v < 0.15:
+    lightness, a_star, b_star = cielab(np.rint(med).astype(np.uint8)[None, None])[0, 0]
+    chroma = float(np.hypot(a_star, b_star))
+    if chroma < MIN_CHROMA or (lightness < 35 and chroma < lightness) or v < 0.15:
         return "white" if v > 0.75 else "grey" if v > 0.35 else "black"
     r, g, b = c
     if v == r:

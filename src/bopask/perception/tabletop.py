@@ -23,6 +23,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, Delaunay
 
 from bopask.geometry import depth_to_points_image, transform_points
+from bopask.perception.appearance import cielab
 from bopask.perception.cloud import valid_depth
 
 
@@ -66,16 +67,6 @@ class TabletopSegments:
     instance_mask: np.ndarray
     noise_m_at_1m: float  # σ of the table's height noise at 1 m range [m] (σ grows with range²)
     dropped: dict[str, int]  # clusters rejected, by reason
-
-
-def _lab(rgb: np.ndarray) -> np.ndarray:
-    """CIELAB (H, W, 3) float32 of an sRGB image (H, W, 3) uint8 (D65 white)."""
-    c = rgb.astype(np.float32) / 255.0
-    lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
-    M = np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]], np.float32)
-    xyz = lin @ M.T / np.array([0.95047, 1.0, 1.08883], np.float32)
-    f = np.where(xyz > 216 / 24389, np.cbrt(xyz), (24389 / 27 * xyz + 16) / 116)
-    return np.stack([116 * f[..., 1] - 16, 500 * (f[..., 0] - f[..., 1]), 200 * (f[..., 1] - f[..., 2])], -1)
 
 
 def _normals_image(points: np.ndarray) -> np.ndarray:
@@ -224,7 +215,7 @@ def segment_tabletop(rgb: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_worl
     cluster = _components(n, a, b, near, fgf)
     # Touching objects: cut where a clear colour edge meets a depth step or a concave crease of the surface.
     step = gap > cfg.jump_footprints * zab / f + noise
-    lab = ndimage.uniform_filter(_lab(rgb), size=(3, 3, 1)).reshape(-1, 3)
+    lab = ndimage.uniform_filter(cielab(rgb), size=(3, 3, 1)).reshape(-1, 3)
     # Shading changes lightness across one surface (a bowl's lit inside, its shaded outside), hue much less.
     wa, wb = _edges_across((H, W), cfg.colour_baseline_px)
     dE = np.linalg.norm((lab[wa] - lab[wb]) * np.array([cfg.lightness_weight, 1.0, 1.0], np.float32), axis=1)

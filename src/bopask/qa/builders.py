@@ -15,12 +15,16 @@ import numpy as np
 from bopask.geometry import project
 from bopask.grasp.gripper import FRANKA_HAND, keypoints_2d
 from bopask.grasp.lift import lifts_back
+from bopask.perception.cloud import VOXEL_M
 from bopask.qa.cache import LayoutCache
 from bopask.qa.config import GenerateConfig
 from bopask.qa.facts import ViewFacts
 from bopask.qa.masks import interior_point, mask_rle
 from bopask.relations.depth import depth_matrix
 from bopask.relations.spatial import spatial_matrix
+
+# A capture object's surface is its cloud of VOXEL_M voxels: points lifted onto it land no closer than that.
+CLOUD_LIFT_TOL_M = VOXEL_M
 
 
 @dataclass
@@ -77,7 +81,8 @@ def grasp_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cac
                 notes: list[str]) -> list[Item]:
     """Grasp items: per object the first of its top grasps whose 5 keypoints points_2d [px] are in the image
     and, rounded to whole pixels, lift back to it (`bopask.grasp.lift.lifts_back`: an answer that does not
-    pin its grasp down cannot be executed as meant), with T_cam_from_grasp (4, 4) [m] and the opening
+    pin its grasp down cannot be executed as meant; within 5 mm on a mesh, within the voxel size on a capture's
+    cloud), with T_cam_from_grasp (4, 4) [m] and the opening
     width_m [m]."""
     out: list[Item] = []
     T_cam_from_world = f.view.T_cam_from_world
@@ -95,7 +100,9 @@ def grasp_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator, cac
             if not (f.inside(np.array(list(pts.values()))) and T_cam_from_grasp[2, 3] > 0):
                 continue
             seen = True
-            if lifts_back(g, f.layout.objects[f.index[k]], f.view.K, f.view.T_world_from_cam, FRANKA_HAND):
+            obj = f.layout.objects[f.index[k]]
+            tol = {} if obj.model is not None else {"tol_m": CLOUD_LIFT_TOL_M}
+            if lifts_back(g, obj, f.view.K, f.view.T_world_from_cam, FRANKA_HAND, **tol):
                 out.append(Item("grasp", _inst(f, k) | {"points_2d": pts, "T_cam_from_grasp": T_cam_from_grasp.tolist(),
                                                         "width_m": float(g.width_m)} | _execution(f),
                                 {"obj": int(k)}))
@@ -115,9 +122,10 @@ def trajectory_items(f: ViewFacts, cfg: GenerateConfig, rng: np.random.Generator
     if f.view.frame is None:
         # A capture is one view: every object's grasps are affordable, so only pairs whose object can be
         # picked are drawn (real captures often have few graspable objects among many).
-        pairs = [(a, b) for a, b in pairs if cache.grasps(f.index[a])]
-        if not pairs:
+        movable = [(a, b) for a, b in pairs if cache.grasps(f.index[a])]
+        if pairs and not movable:  # no pair at all (one object) is "no object or pair qualifies"
             notes.append("trajectory: no collision-free grasp of the object to move")
+        pairs = movable
     out: list[Item] = []
     for p in rng.permutation(len(pairs))[: 3 * cfg.max_trajectory]:
         if len(out) >= cfg.max_trajectory:

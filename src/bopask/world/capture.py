@@ -26,6 +26,7 @@ from bopask.perception.cloud import (
     voxel_down,
 )
 from bopask.perception.masks import instance_masks
+from bopask.qa.descriptions import object_name
 from bopask.scene import CaptureInputs, Layout, SceneObject, View
 from bopask.world.plane import PlaneConfig, WorldEstimate, world_from_depth
 from bopask.world.unmasked import with_instances
@@ -91,7 +92,8 @@ def capture_layout(capture: Capture, seed: int = 0, cfg: PlaneConfig | None = No
     ids, masks = instance_masks(capture.instance_mask) if capture.instance_mask is not None else ([], [])
     skipped, depth_info, unreliable = [], {}, {}
     plane = support_plane_cam(T_wc)
-    labels = capture.labels if capture.mask_source == "file" else {}  # labels.json names mask.png's ids
+    # labels.json names mask.png's ids; a placeholder ("not named", "object 3") is described like no label.
+    labels = {i: object_name(t) for i, t in capture.labels.items()} if capture.mask_source == "file" else {}
     for iid, m in zip(ids, masks, strict=True):
         cloud = robust_object_cloud(capture.depth_m, capture.K, m, plane, VOXEL_M)
         # A segmented mask is cut from this depth (above the plane, at its jumps): no border to distrust.
