@@ -86,7 +86,6 @@ COLOURS = ("red", "orange", "yellow", "green", "blue", "purple", "pink", "brown"
 
 
 def _core_colour(folder: Path, iid: int) -> str:
-    import numpy as np
     from scipy import ndimage
 
     from bopask.io.capture import load_capture
