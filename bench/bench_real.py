@@ -15,7 +15,9 @@ temporary `git worktree` when git can make one).
   its opaque ground-truth depth);
 - plan: horizontal distance of the path ends to the objects' centres (GraspNet-1Billion's 6D poses);
 - segment: mask-free segmentation run with mask.png hidden: instances of mask.png found with mask IoU ≥ 0.5
-  (best-overlapping segment), and the CPU seconds of one segmentation (plane fit included).
+  (best-overlapping segment), and the CPU seconds of one segmentation (plane fit included); on captures
+  without any mask, the objects annotated by hand (tests/data/real_table_objects.json: one pixel in each)
+  that an instance holds alone.
 
 Truths never use the code under test, except the world frame that turns the GT centres horizontal and the
 2 cm band that picks the table pixels for the careful refit where no hand-checked region is drawn.
@@ -35,6 +37,7 @@ from pathlib import Path
 import numpy as np
 from tests.helpers_real import (
     MIN_CORE_PX,
+    annotated_alone,
     best_iou,
     core_mask,
     core_world,
@@ -78,7 +81,7 @@ def measure(root: Path = REAL) -> dict:
     for source, folder in frames(root):
         a = acc.setdefault(source, {k: [] for k in ("up_deg", "height_mm", "graspable", "grasped", "contacts",
                                                      "ext_err_m", "plan_m", "transparent", "errors", "truth",
-                                                     "seg_iou", "seg_cpu_s")})
+                                                     "seg_iou", "seg_cpu_s", "seg_annotated")})
         cap = load_capture(folder)
         try:
             layout = capture_layout(cap)
@@ -91,6 +94,11 @@ def measure(root: Path = REAL) -> dict:
         a["height_mm"].append(1e3 * height_m)
         a["truth"].append(how)
         inst = masked_instances(cap)
+        if cap.instance_mask is None and segment_capture is not None and layout.capture is not None:
+            seg_ids = layout.capture.instance_mask
+            alone = annotated_alone(f"{source}/{folder.name}", np.zeros(cap.depth_m.shape, int) if seg_ids is None
+                                    else seg_ids)
+            a["seg_annotated"] += [] if alone is None else [int(v) for v in alone.values()]
         if inst and segment_capture is not None:
             t0 = time.process_time()
             seg = segment_capture(replace(cap, instance_mask=None)).instance_mask
@@ -151,6 +159,8 @@ def summary(acc: dict) -> dict[str, dict[str, str]]:
              "transparent flagged": f"{sum(a['transparent'])}/{len(a['transparent'])}" if a["transparent"] else "-",
              "mask-free IoU>=0.5": f"{sum(np.asarray(a.get('seg_iou', [])) >= 0.5)}/{len(a['seg_iou'])}"
              if a.get("seg_iou") else "-",
+             "mask-free, hand-annotated": f"{sum(a['seg_annotated'])}/{len(a['seg_annotated'])} found alone"
+             if a.get("seg_annotated") else "-",
              "segment CPU [s] max/med": f"{max(a['seg_cpu_s']):.1f} / {np.median(a['seg_cpu_s']):.1f}"
              if a.get("seg_cpu_s") else "-",
              "world truth": ", ".join(f"{a['truth'].count(k)} {k}" for k in sorted(set(a["truth"])))

@@ -268,6 +268,24 @@ def best_iou(truth: np.ndarray, seg: np.ndarray) -> float:
     return max(((truth & (seg == i)).sum() / (truth | (seg == i)).sum() for i in ids), default=0.0)
 
 
+TABLE_OBJECTS = Path(__file__).parent / "data" / "real_table_objects.json"
+
+
+def annotated_alone(frame: str, instance_mask: np.ndarray) -> dict[str, bool] | None:
+    """Per object annotated by hand on a capture without mask (tests/data/real_table_objects.json, key
+    "<source>/<frame>": {name: [u, v]} [px], one pixel inside each object): whether an instance of
+    instance_mask (H, W) int (0 = none) holds it and no other annotated object; None when none is annotated."""
+    import json
+    from collections import Counter
+
+    marks = json.loads(TABLE_OBJECTS.read_text()).get(frame)
+    if marks is None:
+        return None
+    hit = {name: int(instance_mask[v, u]) for name, (u, v) in marks.items()}
+    count = Counter(i for i in hit.values() if i)
+    return {name: bool(i) and count[i] == 1 for name, i in hit.items()}
+
+
 def masked_instances(cap) -> list[tuple[int, np.ndarray]]:
     from bopask.perception.masks import instance_masks
 

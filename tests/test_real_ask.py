@@ -9,14 +9,12 @@ from __future__ import annotations
 
 import json
 import re
-from collections import Counter
 from pathlib import Path
 
 import pytest
 
 from bopask.qa.descriptions import names_object, object_name
-
-TABLE_OBJECTS = Path(__file__).parent / "data" / "real_table_objects.json"
+from helpers_real import annotated_alone
 
 # What a person reading the question would take for a name, judged by hand.
 NAMES = ["red mug", "tomato soup can", "grey toy elephant", "mug 2", "the first object",
@@ -74,12 +72,8 @@ def test_segmentation_finds_hand_annotated_objects(real_root: Path, frame: str) 
     from bopask.world.unmasked import segment_capture
 
     want = {"ucn_demo/000005": 3, "ucn_demo/000006": 6}[frame]
-    marks = json.loads(TABLE_OBJECTS.read_text())[frame]
-    ids = segment_capture(load_capture(real_root / frame)).instance_mask
-    hit = {name: int(ids[v, u]) for name, (u, v) in marks.items()}
-    count = Counter(i for i in hit.values() if i)
-    alone = sorted(name for name, i in hit.items() if i and count[i] == 1)
-    assert len(alone) >= want, hit
+    alone = annotated_alone(frame, segment_capture(load_capture(real_root / frame)).instance_mask)
+    assert alone is not None and sum(alone.values()) >= want, alone
 
 
 COLOURS = ("red", "orange", "yellow", "green", "blue", "purple", "pink", "brown", "white", "grey", "black")
