@@ -7,10 +7,12 @@ import math
 import os
 from collections.abc import Callable, Container, Iterable, Iterator
 from contextlib import contextmanager
+from itertools import chain
 from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
+import orjson
 
 from bopask.answers.formats import GRASP_KEYS, QA_TYPES
 from bopask.errors import InputError
@@ -20,6 +22,20 @@ from bopask.scale.shards import SHARD_RE, record_files
 _RECORD_KEYS = frozenset(("id", "type", "image_size", "target"))
 # Optional record keys and the JSON type each must have when present.
 _OPTIONAL = {"question": str, "answer": str, "image": str, "dataset": str, "split": str, "scene_id": int, "im_id": int}
+_ABSENT = object()
+_LIST, _PAIR, _PLAIN_NUMBERS = frozenset((list,)), frozenset((2,)), frozenset((int, float))
+
+
+def loads_json(text: str) -> Any:
+    """One JSON value, as `json.loads` reads it (raising its errors), ~3x faster through orjson.
+
+    What orjson refuses and json reads (NaN, Infinity, 1e400, lone surrogates) goes to json. Integers
+    beyond 64 bits are the one difference: orjson reads them as floats (no record field holds one).
+    """
+    try:
+        return orjson.loads(text)
+    except orjson.JSONDecodeError:
+        return json.loads(text)
 
 
 def qa_files(out: Path) -> list[Path]:
@@ -42,7 +58,7 @@ def iter_jsonl(path: Path) -> Iterator[tuple[int, Any]]:
                 if not line.strip():
                     continue
                 try:
-                    value = json.loads(line)
+                    value = loads_json(line)
                 except json.JSONDecodeError as e:
                     raise InputError(f"line {lineno}: not JSON ({e.msg})", path) from None
                 except RecursionError:
@@ -54,20 +70,39 @@ def iter_jsonl(path: Path) -> Iterator[tuple[int, Any]]:
         raise InputError(f"unreadable ({e.strerror or e})", path) from None
 
 
+def _all_pairs(raw: list) -> bool:
+    """Whether every item of raw is a list of two (type and length sets are built in C: a million records
+    pass by here)."""
+    if {*map(type, raw)} <= _LIST:
+        return {*map(len, raw)} <= _PAIR
+    return all(isinstance(p, list) and len(p) == 2 for p in raw)
+
+
+def _all_finite(flat: list) -> bool:
+    """Whether every number is finite: a sum of finite numbers is finite unless it overflows, and only
+    then (or on a non-finite sum) is each number looked at."""
+    try:
+        if math.isfinite(sum(flat)):
+            return True
+    except OverflowError:
+        pass
+    return all(math.isfinite(v) for v in flat)
+
+
 def _points_problem(raw: object, n: int | None, min_n: int = 1) -> str | None:
     """What is wrong with `raw` as a list of [u, v] points [px] (exactly `n`, or at least `min_n`), or None."""
-    if not isinstance(raw, list) or not all(isinstance(p, list) and len(p) == 2 for p in raw):
+    if not isinstance(raw, list) or not _all_pairs(raw):
         return "must be a list of [u, v] points"
     if (n is not None and len(raw) != n) or len(raw) < min_n:
         return f"holds {len(raw)} points, expected {n if n is not None else f'at least {min_n}'}"
-    flat = [v for p in raw for v in p]
-    # plain numbers are checked here, anything else by json_numbers (which names it); a million records pass by
-    if not all(type(v) is float or type(v) is int for v in flat):
+    flat = list(chain.from_iterable(raw))
+    # plain numbers are checked here, anything else by json_numbers (which names it)
+    if not {*map(type, flat)} <= _PLAIN_NUMBERS:
         try:
             flat = json_numbers(raw, 2 * len(raw)).tolist()
         except ValueError as e:
             return str(e)
-    return None if all(math.isfinite(v) for v in flat) else "holds a non-finite coordinate"
+    return None if _all_finite(flat) else "holds a non-finite coordinate"
 
 
 def _target_problem(qa_type: str, tg: dict) -> str | None:
@@ -100,12 +135,15 @@ def record_problem(rec: dict) -> str | None:
     if rec["type"] not in QA_TYPES:
         return f"record {rec['id']!r}: unknown type {rec['type']!r}; types: {', '.join(QA_TYPES)}"
     wh = rec["image_size"]
-    if not (isinstance(wh, list) and len(wh) == 2 and all(isinstance(v, int) and not isinstance(v, bool) and v > 0
+    plain = type(wh) is list and len(wh) == 2 and type(wh[0]) is int and type(wh[1]) is int  # as JSON gives it
+    if not (plain and wh[0] > 0 and wh[1] > 0) and not (
+            isinstance(wh, list) and len(wh) == 2 and all(isinstance(v, int) and not isinstance(v, bool) and v > 0
                                                           for v in wh)):
         return f"record {rec['id']!r}: image_size must be [W, H] in positive pixels, got {wh!r}"
     for key, kind in _OPTIONAL.items():
-        if key in rec and (not isinstance(rec[key], kind) or isinstance(rec[key], bool)):
-            return f"record {rec['id']!r}: {key} must be a {kind.__name__}, got {rec[key]!r}"
+        v = rec.get(key, _ABSENT)
+        if v is not _ABSENT and type(v) is not kind and (not isinstance(v, kind) or isinstance(v, bool)):
+            return f"record {rec['id']!r}: {key} must be a {kind.__name__}, got {v!r}"
     if not isinstance(rec["target"], dict):
         return f"record {rec['id']!r}: target must be an object"
     bad = _target_problem(rec["type"], rec["target"])
@@ -267,7 +305,7 @@ def read_predictions(path: Path, keep: Container[str] | None = None) -> tuple[di
                 continue
             stats["lines"] += 1
             try:
-                obj = json.loads(line)
+                obj = loads_json(line)
             except (json.JSONDecodeError, RecursionError):
                 stats["malformed"] += 1
                 continue
