@@ -3,10 +3,12 @@ the JSONL, and the peak RSS of `bopask score`. Goals: time <= 3x the floor, peak
 
 Writes a synthetic dataset (`qa/<type>-NNNNN.jsonl` shards of 100k records, as `generate` writes them,
 640×480 images, all six types in equal parts) and a predictions file of noisy answers in both styles (with
-some prose and garbage) to a temporary folder, then times, side by side in REPEATS rounds, (a) `json.loads`
-of every line of both files, (b) `bopask score` on them in a fresh process (its peak RSS is that process's
-VmHWM). `python -m bench bench_score [N]`: N records (default 1M). Each round prints the load average: on a
-shared machine the ratio is only as good as that.
+some prose and garbage) to a temporary folder, then times, side by side in REPEATS rounds, (a) the floor:
+reading every line of both files and parsing it, once with the standard library's `json.loads` and once with
+`orjson.loads` (the faster parser `bopask` reads them with), (b) `bopask score` on them in a fresh process
+(its peak RSS is that process's VmHWM). The ratio is printed against both floors. `python -m bench
+bench_score [N]`: N records (default 1M). Each round prints the load average: on a shared machine the ratio is
+only as good as that.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import orjson
 from pycocotools import mask as mask_utils
 
 W, H = 640, 480
@@ -130,13 +133,14 @@ def _templates(seed: int, n: int) -> tuple[list[str], list[str]]:
     return recs, preds
 
 
-def read_floor(out: Path, preds: Path) -> float:
-    """Seconds to read and json-parse every line of both files (what any scorer must do)."""
+def read_floor(out: Path, preds: Path, loads=json.loads) -> float:
+    """Seconds to read and parse (`loads`: json's or orjson's) every line of both files (what any scorer
+    must do)."""
     t = time.perf_counter()
     for path in (*sorted((out / "qa").glob("*.jsonl")), preds):
         with open(path) as f:
             for line in f:
-                json.loads(line)
+                loads(line)
     return time.perf_counter() - t
 
 
@@ -172,19 +176,25 @@ def main() -> None:
         out, preds = write_dataset(Path(tmp), n)
         n_files = len(list((out / "qa").glob("*.jsonl")))
         print(f"wrote {n} records ({n_files} shards) and predictions in {time.perf_counter() - t:.1f} s", flush=True)
-        floors, runs = [], []
-        for r in range(REPEATS):  # side by side: the floor, then score, each round
-            floors.append(read_floor(out, preds))
+        floors: dict[str, list[float]] = {"json": [], "orjson": []}
+        runs = []
+        for r in range(REPEATS):  # side by side: the floors, then score, each round
+            floors["json"].append(read_floor(out, preds, json.loads))
+            floors["orjson"].append(read_floor(out, preds, orjson.loads))
             runs.append(_score_fresh(preds, out))
-            print(f"  round {r}: floor {floors[-1]:.1f} s, score {runs[-1]['seconds']:.1f} s, ratio "
-                  f"{runs[-1]['seconds'] / floors[-1]:.2f} (load {os.getloadavg()[0]:.1f})", flush=True)
+            print(f"  round {r}: floor json {floors['json'][-1]:.1f} s, orjson {floors['orjson'][-1]:.1f} s, score "
+                  f"{runs[-1]['seconds']:.1f} s, ratio {runs[-1]['seconds'] / floors['json'][-1]:.2f} (json) "
+                  f"{runs[-1]['seconds'] / floors['orjson'][-1]:.2f} (orjson) (load {os.getloadavg()[0]:.1f})",
+                  flush=True)
     res = runs[0]["res"]
     o = res["overall"]
-    floor, total = statistics.median(floors), statistics.median(r["seconds"] for r in runs)
+    total = statistics.median(r["seconds"] for r in runs)
     print(f"score: {o['n']} predictions ({o['invalid']} invalid) in {total:.1f} s = {o['n'] / total:,.0f} /s (median)")
-    print(f"floor (read + json.loads of both files): {floor:.1f} s = {o['n'] / floor:,.0f} /s (median)")
-    print(f"ratio score / floor: {total / floor:.2f} (goal <= 3); rounds: "
-          + ", ".join(f"{r['seconds'] / f:.2f}" for r, f in zip(runs, floors, strict=True)))
+    for name, fl in floors.items():
+        floor = statistics.median(fl)
+        print(f"floor (read + {name}.loads of both files): {floor:.1f} s = {o['n'] / floor:,.0f} /s (median); "
+              f"ratio score / floor: {total / floor:.2f} (goal <= 3); rounds: "
+              + ", ".join(f"{r['seconds'] / f:.2f}" for r, f in zip(runs, fl, strict=True)))
     print(f"peak RSS of score: {max(r['rss_mb'] for r in runs):.0f} MB (goal <= 1024 MB)")
     print("metrics:", {t: {k: round(v, 2) for k, v in d.items() if isinstance(v, float)} for t, d in res["types"].items()})
 

@@ -63,19 +63,25 @@ def _frechet_block(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     # diagonals k-2, k-1, k by row i; cells a diagonal never holds stay inf, and no read reaches
     # a stale row left by diagonal k-3
     bufs = [np.full((S, n), np.inf) for _ in range(3)]
+    cell, dy, best = np.empty((S, n)), np.empty((S, n)), np.empty((S, n))  # written in place: no allocation
     for k in range(S + T - 1):
         i0, i1 = max(0, k - T + 1), min(k, S - 1)
+        m = i1 - i0 + 1
         prev2, prev1, cur = bufs[(k - 2) % 3], bufs[(k - 1) % 3], bufs[k % 3]
-        j = np.arange(k - i0, k - i1 - 1, -1)
-        ddx = px[i0:i1 + 1] - qx[j]
-        ddy = py[i0:i1 + 1] - qy[j]
-        cell = ddx * ddx + ddy * ddy  # squared distances: max/min commute with the square root
+        c, d = cell[:m], dy[:m]
+        np.subtract(px[i0:i1 + 1], qx[k - i1:k - i0 + 1][::-1], out=c)  # q's rows j = k - i, a reversed view
+        np.subtract(py[i0:i1 + 1], qy[k - i1:k - i0 + 1][::-1], out=d)
+        np.multiply(c, c, out=c)
+        np.multiply(d, d, out=d)
+        np.add(c, d, out=c)  # squared distances: max/min commute with the square root
         if k == 0:
-            cur[0] = cell[0]
+            cur[0] = c[0]
             continue
-        best = prev1[i0:i1 + 1].copy()  # (i, j-1)
         lo = max(i0, 1)
-        np.minimum(best[lo - i0:], prev1[lo - 1:i1], out=best[lo - i0:])  # (i-1, j)
-        np.minimum(best[lo - i0:], prev2[lo - 1:i1], out=best[lo - i0:])  # (i-1, j-1)
-        np.maximum(cell, best, out=cur[i0:i1 + 1])
+        b = best[lo - i0:m]
+        np.minimum(prev1[lo - 1:i1], prev2[lo - 1:i1], out=b)  # (i-1, j), (i-1, j-1)
+        np.minimum(b, prev1[lo:i1 + 1], out=b)  # (i, j-1)
+        if lo > i0:
+            best[0] = prev1[0]  # row 0 has only (0, j-1)
+        np.maximum(c, best[:m], out=cur[i0:i1 + 1])
     return np.sqrt(bufs[(S + T - 2) % 3][S - 1])
