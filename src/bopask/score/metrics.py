@@ -11,7 +11,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from bopask.score.masks import points_hit_masks
-from bopask.score.paths import discrete_frechet, resample_paths
+from bopask.score.paths import discrete_frechet, resample_flat
 from bopask.score.polygon import hull_iou
 
 NCE_CAP = 10.0
@@ -64,25 +64,41 @@ def grasp_nce_sym(pred_px: np.ndarray, gt_px: np.ndarray) -> np.ndarray:
 
 def trajectory_metrics(pred: Sequence[np.ndarray | None], gt: Sequence[np.ndarray],
                        image_size: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`trajectory_paths_metrics` of paths given one by one (None: no answer)."""
+    def flat(paths: Sequence[np.ndarray | None]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        counts = np.array([-1 if p is None else len(p) for p in paths], dtype=np.int64)
+        offsets = np.concatenate([[0], np.cumsum(np.maximum(counts, 0))[:-1]]).astype(np.int64)
+        kept = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in paths if p is not None]
+        return np.concatenate(kept) if kept else np.zeros((0, 2)), offsets, counts
+    return trajectory_paths_metrics(*flat(pred), *flat(gt), image_size)
+
+
+def _gather(points: np.ndarray, offsets: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """The rows of `points` that paths (offsets, counts ≥ 0) hold, path after path."""
+    starts = np.cumsum(counts) - counts
+    return points[np.repeat(offsets - starts, counts) + np.arange(int(counts.sum()))]
+
+
+def trajectory_paths_metrics(pred_px: np.ndarray, pred_offsets: np.ndarray, pred_counts: np.ndarray,
+                             gt_px: np.ndarray, gt_offsets: np.ndarray, gt_counts: np.ndarray,
+                             image_size: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Success (%) (n,): first point within 5% of the image diagonal of the GT start and last point
     within that of the GT end; Fréchet distance [px] (n,) after resampling both paths to 50 points
-    (NaN for an answer with < 2 points)."""
-    n = len(gt)
+    (NaN for an answer with < 2 points). Path i of pred holds pred_px[pred_offsets[i]:][:pred_counts[i]]
+    [px] (a count < 0: no answer), as does gt's (≥ 1 point each)."""
+    n = len(gt_counts)
     sr, dist = np.zeros(n), np.full(n, np.nan)
-    ok = np.array([p is not None and len(p) >= 2 for p in pred], dtype=bool)
-    if not ok.any():
+    idx = np.flatnonzero(pred_counts >= 2)
+    if not len(idx):
         return sr, dist
-    idx = np.flatnonzero(ok)
-    P = [pred[i] for i in idx]
-    G = [gt[i] for i in idx]
+    pc, gc = pred_counts[idx], gt_counts[idx]
+    P, G = _gather(pred_px, pred_offsets[idx], pc), _gather(gt_px, gt_offsets[idx], gc)
     tol = TRAJ_TOL * np.hypot(image_size[idx, 0], image_size[idx, 1])
-    first = np.array([p[0] for p in P])
-    last = np.array([p[-1] for p in P])
-    g0 = np.array([g[0] for g in G])
-    g1 = np.array([g[-1] for g in G])
-    hit = (np.hypot(*(first - g0).T) <= tol) & (np.hypot(*(last - g1).T) <= tol)
+    p0, g0 = np.cumsum(pc) - pc, np.cumsum(gc) - gc
+    first, last = P[p0], P[p0 + pc - 1]
+    hit = (np.hypot(*(first - G[g0]).T) <= tol) & (np.hypot(*(last - G[g0 + gc - 1]).T) <= tol)
     sr[idx] = 100.0 * hit
-    dist[idx] = discrete_frechet(resample_paths(P, TRAJ_SAMPLES), resample_paths(G, TRAJ_SAMPLES))
+    dist[idx] = discrete_frechet(resample_flat(P, pc, TRAJ_SAMPLES), resample_flat(G, gc, TRAJ_SAMPLES))
     return sr, dist
 
 

@@ -12,11 +12,18 @@ def resample_paths(paths: list[np.ndarray], samples: int = 50) -> np.ndarray:
 
     → (n, samples, 2). A path of zero length gives `samples` copies of its point.
     """
-    n = len(paths)
+    if not paths:
+        return np.zeros((0, samples, 2))
+    lens = np.fromiter((len(p) for p in paths), dtype=np.int64, count=len(paths))
+    return resample_flat(np.concatenate([np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in paths]), lens,
+                         samples)
+
+
+def resample_flat(flat: np.ndarray, lens: np.ndarray, samples: int = 50) -> np.ndarray:
+    """`resample_paths` of polylines laid end to end: flat (sum(lens), 2) [px], lens (n,) ≥ 1 each."""
+    n = len(lens)
     if n == 0:
         return np.zeros((0, samples, 2))
-    lens = np.fromiter((len(p) for p in paths), dtype=np.int64, count=n)
-    flat = np.concatenate([np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in paths])
     starts = np.concatenate([[0], np.cumsum(lens)[:-1]])
     L = int(lens.max())
     gather = starts[:, None] + np.minimum(np.arange(L)[None, :], lens[:, None] - 1)

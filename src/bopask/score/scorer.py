@@ -13,6 +13,7 @@ import math
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -123,7 +124,7 @@ class _Totals:
         self.groups: dict[tuple[str, str, Any], int] = {}
         self.samples: dict[str, list[tuple[np.ndarray, np.ndarray, tuple[int, int], str]]] = {t: [] for t in QA_TYPES}
 
-    def add(self, t: str, ts: TypeScores, truth: list[Any]) -> None:
+    def add(self, t: str, ts: TypeScores, truth: Any) -> None:
         """A scored chunk of type t."""
         p = self.parts[t]
         p["valid"].append(ts.valid)
@@ -197,14 +198,14 @@ _HINT_OFF = 0.05  # of the image diagonal: a median point error above this is of
 _HINT_GAIN = 4.0  # another dialect must cut the median point error by this factor to be named
 
 
-def _hint_samples(t: str, ts: TypeScores, truth: list[Any]) -> list[tuple[np.ndarray, np.ndarray, tuple[int, int], str]]:
+def _hint_samples(t: str, ts: TypeScores, truth: Any) -> list[tuple[np.ndarray, np.ndarray, tuple[int, int], str]]:
     """(points as scored (k, 2) [px], truth (k, 2) [px], (W, H), dialect scored in) of up to HINT_SAMPLES
     valid answers of a pose, grasp or trajectory type (a trajectory by its two ends)."""
     if t not in ("pose", "grasp", "trajectory"):
         return []
     out = []
     for i in np.flatnonzero(ts.valid)[:HINT_SAMPLES].tolist():
-        p, g = ts.points.of(i), np.asarray(truth[i], dtype=np.float64).reshape(-1, 2)
+        p, g = ts.points.of(i), truth.of(i) if isinstance(truth, PointAnswers) else truth[i]
         if t == "trajectory":
             p, g = p[[0, -1]], g[[0, -1]]
         if len(p) == len(g):
@@ -274,42 +275,52 @@ def _stack(a: PointAnswers, valid: np.ndarray, k: int) -> np.ndarray:
     return out
 
 
-def _truth(t: str, ts: TypeScores) -> list[Any]:
+_FIXED = {"pose": 8, "grasp": 5}  # points of each answer of a fixed-size point type
+
+
+def _truth(t: str, ts: TypeScores) -> Any:
     """What each answer is scored against: the record's `answer` as written, read as a prediction would be
     (in the dialect its question asks), so that an answer equal to the label scores exactly perfect, as
     BOP-Ask's published scorer parses its GT answer. A record without a readable answer of the right
-    shape falls back to its float `target`. Point types: (k, 2) [px] each; yes/no types: bool each."""
-    fallback = ts.targets
+    shape falls back to its float `target`. Pose and grasp: (n, k, 2) [px]; trajectory: PointAnswers
+    (≥ 2 points each when read, else the target's path); yes/no types: a bool each."""
     if t in YES_NO_TYPES:
         labels = read_labels(ts.answers)
-        return [g if a is None else a for a, g in zip(labels, fallback, strict=True)]
+        return [g if a is None else a for a, g in zip(labels, ts.targets, strict=True)]
     read, _ = read_point_answers(t, ts.answers, ts.size, ts.gt_dialects)
-    out = []
-    for i, g in enumerate(fallback):
-        p = read.of(i) if read.valid[i] else None
-        g = np.asarray(g, dtype=np.float64).reshape(-1, 2)
-        # pose and grasp have fixed sizes; a trajectory needs two points
-        fits = p is not None and (len(p) == len(g) if t in ("pose", "grasp") else len(p) >= 2)
-        out.append(p if fits else g)
-    return out
+    if t in _FIXED:
+        k = _FIXED[t]
+        fits = read.valid & (read.counts == k)
+        target = np.array(ts.targets, dtype=np.float64).reshape(-1, k, 2)
+        return np.where(fits[:, None, None], _stack(read, fits, k), target)
+    # trajectory: a read answer needs two points; paths are laid end to end, the read ones' first
+    fits = read.valid & (read.counts >= 2)
+    t_counts = np.fromiter(map(len, ts.targets), dtype=np.int64, count=len(ts.targets))
+    t_points = np.array(list(chain.from_iterable(ts.targets)), dtype=np.float64).reshape(-1, 2)
+    src = np.concatenate([read.points, t_points])
+    src_off = np.where(fits, read.offsets, len(read.points) + np.cumsum(t_counts) - t_counts)
+    counts = np.where(fits, read.counts, t_counts)
+    offsets = np.cumsum(counts) - counts
+    points = src[np.repeat(src_off - offsets, counts) + np.arange(int(counts.sum()))]
+    return PointAnswers(points, offsets, counts, np.ones(len(counts), dtype=bool))
 
 
-def _score_type(t: str, ts: TypeScores) -> tuple[dict[str, np.ndarray], list[Any]]:
+def _score_type(t: str, ts: TypeScores) -> tuple[dict[str, np.ndarray], Any]:
     """The per-sample metric arrays of one type, and the truth they were scored against (`_truth`)."""
     valid = ts.valid
     size = np.array(ts.size, dtype=np.float64)
     truth = _truth(t, ts) if t != "rearrangement" else ts.targets  # blockers are scored by their masks
     if t == "pose":
-        return {"iou": metrics.pose_iou(_stack(ts.points, valid, 8), np.asarray(truth).reshape(-1, 8, 2), valid)}, truth
+        return {"iou": metrics.pose_iou(_stack(ts.points, valid, 8), truth, valid)}, truth
     if t == "grasp":
-        gt = np.asarray(truth).reshape(-1, 5, 2)
-        nce = metrics.grasp_nce(_stack(ts.published, ts.published.valid, 5), gt, size)
-        sym = metrics.grasp_nce_sym(_stack(ts.points, valid, 5), gt)
+        nce = metrics.grasp_nce(_stack(ts.published, ts.published.valid, 5), truth, size)
+        sym = metrics.grasp_nce_sym(_stack(ts.points, valid, 5), truth)
         return {"nce": nce, "sr": 100.0 * (nce < metrics.NCE_SUCCESS),
                 "nce_sym": sym, "sr_sym": 100.0 * (sym < metrics.NCE_SUCCESS)}, truth
     if t == "trajectory":
-        sr, dist = metrics.trajectory_metrics([ts.points.of(i) if v else None for i, v in enumerate(valid.tolist())],
-                                              truth, size)
+        a = ts.points
+        sr, dist = metrics.trajectory_paths_metrics(a.points, a.offsets, np.where(valid, a.counts, -1),
+                                                    truth.points, truth.offsets, truth.counts, size)
         return {"sr": sr, "dist_px": dist}, truth
     if t == "rearrangement":
         empty = np.zeros((0, 2))
