@@ -22,7 +22,17 @@ from bopask.scale.shards import SHARD_RE, record_files
 _RECORD_KEYS = frozenset(("id", "type", "image_size", "target"))
 # Optional record keys and the JSON type each must have when present.
 _OPTIONAL = {"question": str, "answer": str, "image": str, "dataset": str, "split": str, "scene_id": int, "im_id": int}
-_ABSENT = object()
+
+
+class _Absent:
+    """The type of `_ABSENT`, what `rec.get` gives for an optional key that is not there."""
+
+
+_ABSENT = _Absent()
+_OPTIONAL_KEYS = tuple(_OPTIONAL)
+_ABSENTS = (_ABSENT,) * len(_OPTIONAL)
+# per optional key, the types that pass at once: its JSON type, or absent
+_PASSING = tuple(frozenset((kind, _Absent)) for kind in _OPTIONAL.values())
 _LIST, _PAIR, _PLAIN_NUMBERS = frozenset((list,)), frozenset((2,)), frozenset((int, float))
 
 
@@ -140,10 +150,11 @@ def record_problem(rec: dict) -> str | None:
             isinstance(wh, list) and len(wh) == 2 and all(isinstance(v, int) and not isinstance(v, bool) and v > 0
                                                           for v in wh)):
         return f"record {rec['id']!r}: image_size must be [W, H] in positive pixels, got {wh!r}"
-    for key, kind in _OPTIONAL.items():
-        v = rec.get(key, _ABSENT)
-        if v is not _ABSENT and type(v) is not kind and (not isinstance(v, kind) or isinstance(v, bool)):
-            return f"record {rec['id']!r}: {key} must be a {kind.__name__}, got {v!r}"
+    # one C-level pass over the optional keys' types; the key-by-key check below only when one is not plain
+    if not all(map(frozenset.__contains__, _PASSING, map(type, map(rec.get, _OPTIONAL_KEYS, _ABSENTS)))):
+        for key, kind in _OPTIONAL.items():
+            if key in rec and (not isinstance(rec[key], kind) or isinstance(rec[key], bool)):
+                return f"record {rec['id']!r}: {key} must be a {kind.__name__}, got {rec[key]!r}"
     if not isinstance(rec["target"], dict):
         return f"record {rec['id']!r}: target must be an object"
     bad = _target_problem(rec["type"], rec["target"])
