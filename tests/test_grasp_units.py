@@ -234,7 +234,7 @@ def test_seen_empty_carves_what_the_camera_saw_through() -> None:
     """A camera 1 m above a table (depth 1.0 m everywhere, a hole of missing depth): a point 5 cm above the table
     is in seen-empty space, one 2 mm above it (within the noise) and one under the hole are not."""
     from bopask.geometry import invert_T, make_T
-    from bopask.grasp.single_view import seen_empty
+    from bopask.grasp.single_view import seen_behind, seen_empty
 
     K = np.array([[500.0, 0, 50], [0, 500.0, 50], [0, 0, 1]])
     depth = np.ones((100, 100))
@@ -244,6 +244,38 @@ def test_seen_empty_carves_what_the_camera_saw_through() -> None:
     u_hole = 80
     pts = np.array([[0.0, 0.0, 0.05], [0.0, 0.0, 0.002], [(u_hole - 50) * 0.95 / 500, 0.0, 0.05]])
     assert seen_empty(pts, depth, K, invert_T(T_world_from_cam)).tolist() == [True, False, False]
+    # Under the table (5 cm behind the depth seen) a point is behind a measured surface; over the hole it is not known.
+    below = pts * [1, 1, -1]
+    assert seen_behind(below, depth, K, invert_T(T_world_from_cam)).tolist() == [True, False, False]
+    assert not seen_behind(pts, depth, K, invert_T(T_world_from_cam)).any()
+
+
+def test_revolution_only_where_its_outline_is_the_one_seen() -> None:
+    """Seen from a camera 0.45 m away along −y: a 35 mm can's front half fits; a 50 mm circle through one
+    face of a flattened bottle (the points cover −20°..85° of it about its axis: its outline would reach
+    33 mm past the one seen) does not, unless a neighbour hides that side (`seen_behind_fn`), and the bottle
+    is completed by its mirror image behind it."""
+    from bopask.grasp.single_view import outline_centred
+
+    cam = np.array([0.0, -0.45, 0.3])
+    z = np.arange(0.005, 0.1, 0.004)
+
+    def arc(r, lo_deg, hi_deg):  # angles about the axis, 0 towards the camera (−y)
+        th = np.deg2rad(np.arange(lo_deg, hi_deg + 1e-9, 3.0)) - np.pi / 2
+        tt, zz = np.meshgrid(th, z)
+        return np.stack([r * np.cos(tt.ravel()), r * np.sin(tt.ravel()), zz.ravel()], 1)
+
+    can = arc(0.035, -85, 85)
+    assert outline_centred(can, can, np.zeros(2), cam)
+    face = arc(0.05, -20, 85)
+    assert not outline_centred(face, face, np.zeros(2), cam)
+    assert outline_centred(face, face, np.zeros(2), cam, seen_behind_fn=lambda p: np.ones(len(p), bool))
+    cloud = complete_object(face + [0, 0.05, 0], viewpoint=cam, spacing_m=0.004)
+    assert cloud.primitive == "mirror"
+    seen, back = cloud.points[cloud.observed], cloud.points[~cloud.observed]
+    # Behind the rearmost point seen (with a reliable normal: not at the grazing end), as deep again as the face.
+    assert len(back) > 50 and back[:, 1].min() > seen[:, 1].max() - 0.004
+    assert abs(np.ptp(np.concatenate([seen, back])[:, 1]) - 2 * np.ptp(seen[:, 1])) < 0.004
 
 
 def _seen_box(obj_id: int, size: tuple[float, float, float], centre_xy: tuple[float, float], eye: np.ndarray
