@@ -397,7 +397,8 @@ def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float 
     curved face whose circle is off-centre of the
     outline is mirrored to the back (`mirrored`: a bottle's flattened body), its copies kept only where
     `outside_fn` ((M, 3) → (M,) bool) does not put them outside the object's outline in the image (the mirror's
-    plane is a guess: what the outline bounds is all it can be); anything else is a prism."""
+    plane is a guess: what the outline bounds is all it can be); anything else is a prism, its footprint left
+    open over the concavities `seen_empty_fn` says the camera saw through (`footprint_edges`)."""
     pts = points[points[:, 2] > MIN_Z_M]
     n, ok = local_normals(pts, viewpoint)
     obs_p, obs_n = pts[ok], n[ok]
