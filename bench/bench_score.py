@@ -133,15 +133,15 @@ def _templates(seed: int, n: int) -> tuple[list[str], list[str]]:
     return recs, preds
 
 
-def read_floor(out: Path, preds: Path, loads=json.loads) -> float:
-    """Seconds to read and parse (`loads`: json's or orjson's) every line of both files (what any scorer
-    must do)."""
-    t = time.perf_counter()
+def read_floor(out: Path, preds: Path, loads=json.loads) -> tuple[float, float]:
+    """(wall, CPU) seconds to read and parse (`loads`: json's or orjson's) every line of both files (what any
+    scorer must do)."""
+    t, c = time.perf_counter(), time.process_time()
     for path in (*sorted((out / "qa").glob("*.jsonl")), preds):
         with open(path) as f:
             for line in f:
                 loads(line)
-    return time.perf_counter() - t
+    return time.perf_counter() - t, time.process_time() - c
 
 
 def child() -> None:
@@ -150,10 +150,11 @@ def child() -> None:
     from bench import peak_rss_mb
     from bopask.score.run import ScoreConfig, score
 
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     res = score(ScoreConfig(Path(sys.argv[1]), Path(sys.argv[2])))
     rss_mb, _ = peak_rss_mb()
-    print(json.dumps({"seconds": time.perf_counter() - t, "rss_mb": rss_mb, "res": res}))
+    print(json.dumps({"seconds": time.perf_counter() - t, "cpu_s": time.process_time() - c, "rss_mb": rss_mb,
+                      "res": res}))
 
 
 def _score_fresh(preds: Path, out: Path) -> dict:
@@ -176,25 +177,26 @@ def main() -> None:
         out, preds = write_dataset(Path(tmp), n)
         n_files = len(list((out / "qa").glob("*.jsonl")))
         print(f"wrote {n} records ({n_files} shards) and predictions in {time.perf_counter() - t:.1f} s", flush=True)
-        floors: dict[str, list[float]] = {"json": [], "orjson": []}
+        floors: dict[str, list[tuple[float, float]]] = {"json": [], "orjson": []}  # (wall, CPU) [s]
         runs = []
         for r in range(REPEATS):  # side by side: the floors, then score, each round
             floors["json"].append(read_floor(out, preds, json.loads))
             floors["orjson"].append(read_floor(out, preds, orjson.loads))
             runs.append(_score_fresh(preds, out))
-            print(f"  round {r}: floor json {floors['json'][-1]:.1f} s, orjson {floors['orjson'][-1]:.1f} s, score "
-                  f"{runs[-1]['seconds']:.1f} s, ratio {runs[-1]['seconds'] / floors['json'][-1]:.2f} (json) "
-                  f"{runs[-1]['seconds'] / floors['orjson'][-1]:.2f} (orjson) (load {os.getloadavg()[0]:.1f})",
-                  flush=True)
+            print(f"  round {r}: wall / CPU [s]: floor json {floors['json'][-1][0]:.1f} / {floors['json'][-1][1]:.1f}, "
+                  f"orjson {floors['orjson'][-1][0]:.1f} / {floors['orjson'][-1][1]:.1f}, score "
+                  f"{runs[-1]['seconds']:.1f} / {runs[-1]['cpu_s']:.1f} (load {os.getloadavg()[0]:.1f})", flush=True)
     res = runs[0]["res"]
     o = res["overall"]
     total = statistics.median(r["seconds"] for r in runs)
     print(f"score: {o['n']} predictions ({o['invalid']} invalid) in {total:.1f} s = {o['n'] / total:,.0f} /s (median)")
+    # on a loaded machine wall time is mostly waiting for a core: the CPU ratio is the steadier one
     for name, fl in floors.items():
-        floor = statistics.median(fl)
-        print(f"floor (read + {name}.loads of both files): {floor:.1f} s = {o['n'] / floor:,.0f} /s (median); "
-              f"ratio score / floor: {total / floor:.2f} (goal <= 3); rounds: "
-              + ", ".join(f"{r['seconds'] / f:.2f}" for r, f in zip(runs, fl, strict=True)))
+        for kind, k, key in (("wall", 0, "seconds"), ("CPU", 1, "cpu_s")):
+            ratios = [r[key] / f[k] for r, f in zip(runs, fl, strict=True)]
+            print(f"ratio score / floor (read + {name}.loads of both files), {kind}: {statistics.median(ratios):.2f} "
+                  f"(goal <= 3; median of rounds {', '.join(f'{x:.2f}' for x in ratios)}; floor "
+                  f"{statistics.median(f[k] for f in fl):.1f} s)")
     print(f"peak RSS of score: {max(r['rss_mb'] for r in runs):.0f} MB (goal <= 1024 MB)")
     print("metrics:", {t: {k: round(v, 2) for k, v in d.items() if isinstance(v, float)} for t, d in res["types"].items()})
 
