@@ -25,24 +25,25 @@ def convex_hulls(points: np.ndarray) -> np.ndarray:
     repeating that first vertex. Degenerate sets (collinear, coincident) give zero-area hulls.
     """
     n, P, _ = points.shape
-    rows = np.arange(n)
-    start = points[rows, np.argmin(points[..., 0], axis=1)]
+    X, Y = np.ascontiguousarray(points[..., 0].T), np.ascontiguousarray(points[..., 1].T)  # (P, n): rows contiguous
+    first = np.argmin(points[..., 0], axis=1)
+    sx, sy = X[first, np.arange(n)], Y[first, np.arange(n)]
     hull = np.empty_like(points)
-    hull[:, 0] = cur = start
+    hull[:, 0, 0], hull[:, 0, 1] = cx, cy = sx, sy
     done = np.zeros(n, dtype=bool)
     for step in range(1, P):
-        best = cur.copy()
+        bx, by = cx.copy(), cy.copy()
         best_d = np.zeros(n)
         for j in range(P):
-            cand = points[:, j]
-            cr = _cross(cur, best, cand)
-            d = ((cand - cur) ** 2).sum(axis=1)
+            qx, qy = X[j], Y[j]
+            cr = (bx - cx) * (qy - cy) - (by - cy) * (qx - cx)  # _cross(cur, best, cand)
+            d = (qx - cx) ** 2 + (qy - cy) ** 2
             take = (best_d == 0) & (d > 0) | (cr < 0) | (cr == 0) & (d > best_d)
-            best = np.where(take[:, None], cand, best)
+            bx, by = np.where(take, qx, bx), np.where(take, qy, by)
             best_d = np.where(take, d, best_d)
-        done |= (best_d == 0) | np.all(best == start, axis=1)
-        cur = np.where(done[:, None], start, best)
-        hull[:, step] = cur
+        done |= (best_d == 0) | ((bx == sx) & (by == sy))
+        cx, cy = np.where(done, sx, bx), np.where(done, sy, by)
+        hull[:, step, 0], hull[:, step, 1] = cx, cy
     return hull
 
 
