@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import resource
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+# ../shared beside the clone, or beside a folder of worktrees (wt/<name>/)
+SHARED_DATA = next((p / "shared" for p in REPO.parents if (p / "shared" / "data").is_dir()), REPO.parent / "shared") / "data"
 
 
 def peak_rss_mb() -> tuple[float, float]:

@@ -6,18 +6,18 @@ from __future__ import annotations
 
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 from tests.helpers_grasp_reference import pair_scores_reference
 
+from bench import SHARED_DATA
 from bopask.grasp.antipodal import antipodal_pairs, fibonacci_hemisphere, pair_scores
 from bopask.grasp.closing import close_fingers
 from bopask.grasp.frames import frames_around_axes
 from bopask.grasp.gripper import FRANKA_HAND
 from bopask.grasp.sampler import SamplerParams, sample_grasps
 
-LMO = Path(__file__).resolve().parents[2] / "shared" / "data" / "lmo"
+LMO = SHARED_DATA / "lmo"
 
 
 def _can_cloud(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

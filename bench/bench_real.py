@@ -50,9 +50,9 @@ from tests.helpers_real import (
     world_error,
 )
 
-REPO = Path(__file__).resolve().parents[1]
-# ../shared beside the clone, or beside a folder of worktrees (wt/<name>/)
-REAL = next((p / "shared" for p in REPO.parents if (p / "shared" / "data").is_dir()), REPO.parent / "shared") / "data" / "real"
+from bench import REPO, SHARED_DATA
+
+REAL = SHARED_DATA / "real"
 BEFORE = "86fbe5c"
 
 
