@@ -4,8 +4,9 @@
    records/s at each size. Goal: the largest ≤ 1.3× the smallest (memory flat in the record count).
 2. side by side on the same ≥ 400 frames (all six types), in alternating rounds: 1 local worker, 2 local
    workers, and a 2-node Ray cluster on this machine (`ray start --head` + `ray start --address`, one CPU
-   each, started before the timed runs as a cluster is). Goals: 2 workers ≥ 1.6× 1 worker; Ray ≥ 0.8× the
-   local 2 workers. On a shared machine these ratios are noisy: rerun on a quiet one.
+   each, started before the timed runs as a cluster is; its workers at the local pool's priority and in its
+   scheduling group, `tests.helpers_cluster`). Goals: 2 workers ≥ 1.6× 1 worker; Ray ≥ 0.8× the local 2
+   workers. On a shared machine these ratios are noisy (the load average is printed): rerun on a quiet one.
 3. peak RSS of `score`, `export` (llava, hf) and `report --predictions`, each in a fresh process, on a
    synthetic record set (`bench_score`'s records and noisy predictions, one 640×480 image) at 20k, 200k and
    1M records. Goal: flat in the record count (the largest ≤ 1.3× the smallest), as they stream the records.
