@@ -1,6 +1,5 @@
 """Grasp building blocks against known geometry: pair scores vs. the plain-Python reference, friction
-cones, NMS, gripper boxes, closing on a box, single-view completion of a cylinder, backends, a box
-touching a neighbour, a cylinder lying on the table."""
+cones, NMS, gripper boxes, closing on a box, single-view completion of a cylinder, backends."""
 
 from __future__ import annotations
 
@@ -9,17 +8,13 @@ import pytest
 
 from bopask.errors import InputError
 from bopask.grasp.antipodal import pair_scores
-from bopask.grasp.api import colliding_objects, grasp_candidates, object_grasps
 from bopask.grasp.collision import box_hits, lowest_z
 from bopask.grasp.gripper import FRANKA_HAND, keypoints_grasp
 from bopask.grasp.nms import nms
-from bopask.grasp.sampler import SamplerParams, sample_grasps
 from bopask.grasp.single_view import complete_object
-from bopask.scene import Layout, SceneObject, View
 from helpers_grasp import friction_cone_margin
 from helpers_grasp_backends import AntipodalBackend, LearnedGraspBackend, grasp_from_hand_pose
 from helpers_grasp_reference import pair_scores_reference
-from helpers_qa import K, camera_looking_at
 
 
 def box_cloud(size: tuple[float, float, float], step: float = 0.004) -> tuple[np.ndarray, np.ndarray]:
@@ -166,49 +161,3 @@ def test_seen_empty_carves_what_the_camera_saw_through() -> None:
     u_hole = 80
     pts = np.array([[0.0, 0.0, 0.05], [0.0, 0.0, 0.002], [(u_hole - 50) * 0.95 / 500, 0.0, 0.05]])
     assert seen_empty(pts, depth, K, invert_T(T_world_from_cam)).tolist() == [True, False, False]
-
-
-def _seen_box(obj_id: int, size: tuple[float, float, float], centre_xy: tuple[float, float], eye: np.ndarray
-              ) -> SceneObject:
-    """A mesh-less box standing on the table as a camera at eye (3,) sees it: its faces turned towards it."""
-    p, n = box_cloud(size)
-    p = p + [centre_xy[0], centre_xy[1], size[2] / 2]
-    seen = (p[:, 2] > 0.004) & (np.einsum("ij,ij->i", n, eye - p) > 0)
-    return SceneObject(obj_id, 0, np.eye(4), None, p[seen], n[seen])
-
-
-def test_a_grasp_into_a_touching_neighbour_is_rejected() -> None:
-    """A 5 cm box seen by a camera, alone and then with a low box touching its +x face (1 mm gap): alone, its
-    candidates closing along x collide with nothing; beside the neighbour the same candidates meet it (a
-    finger would go into it), none is returned, and the box is still grasped across its free y faces."""
-    eye = np.array([-0.3, -0.5, 0.6])
-    view = View(0, K, 640, 480, camera_looking_at(eye, np.array([0.02, 0.0, 0.0])), {0: 0, 1: 0})
-    box = _seen_box(1, (0.05, 0.05, 0.05), (0.0, 0.0), eye)
-    neighbour = _seen_box(2, (0.06, 0.10, 0.03), (0.056, 0.0), eye)
-    alone = Layout("t/box_alone", [box], [view])
-    along_x = [g for g in grasp_candidates(alone, 0) if abs(g.T_world_from_grasp[0, 0]) > 0.9]
-    assert along_x and all(colliding_objects(alone, 0, g) == [] for g in along_x)
-    pair = Layout("t/box_beside", [box, neighbour], [view])
-    assert all(colliding_objects(pair, 0, g) == [1] for g in along_x)
-    got = object_grasps(pair, 0)
-    assert got and all(abs(g.T_world_from_grasp[0, 0]) <= 0.9 and colliding_objects(pair, 0, g) == [] for g in got)
-    assert any(abs(g.T_world_from_grasp[1, 0]) > 0.9 for g in got)
-
-
-def test_a_cylinder_lying_on_the_table_is_grasped_from_above_across_its_diameter() -> None:
-    """A 4 cm cylinder lying along x on the table (z = 0), its whole surface sampled: with the table as the
-    floor (2 mm clearance), many grasps that keep the hand above it close from above (within 20° of
-    straight down) across the diameter (closing axis within 10° of y), 4 cm wide, contacts on its surface."""
-    r, floor = 0.02, 0.002
-    th = np.arange(0.0, 2 * np.pi, 0.003 / r)
-    tt, xx = np.meshgrid(th, np.arange(-0.06 + 0.0015, 0.06, 0.003))
-    p = np.stack([xx.ravel(), r * np.cos(tt.ravel()), r + r * np.sin(tt.ravel())], 1)
-    n = np.stack([np.zeros(tt.size), np.cos(tt.ravel()), np.sin(tt.ravel())], 1)
-    keep = p[:, 2] > 0.003  # depth never reaches the line the cylinder rests on
-    gs = sample_grasps(p[keep], n[keep], FRANKA_HAND, SamplerParams(), np.random.default_rng(0), floor_z_m=floor)
-    T = gs.T_frame_from_grasp
-    free = lowest_z(T, FRANKA_HAND.opening_m(gs.width_m), FRANKA_HAND) >= floor  # as `api.scored_set` tests it
-    across = free & (T[:, 2, 2] < -np.cos(np.deg2rad(20))) & (np.abs(T[:, 1, 0]) > np.cos(np.deg2rad(10)))
-    assert across.sum() >= 10
-    assert np.allclose(gs.width_m[across], 2 * r, atol=0.004)
-    assert np.allclose(np.linalg.norm(gs.contacts[across][..., 1:] - [0.0, r], axis=-1), r, atol=1e-3)

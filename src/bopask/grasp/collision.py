@@ -57,4 +57,4 @@ def lowest_z(T_world_from_grasp: np.ndarray, opening_m: np.ndarray, gripper: Gri
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
     corners = c[:, :, None, :] + h[:, :, None, :] * signs[None, None]  # (G, 4, 8, 3)
     z = np.einsum("gi,gbki->gbk", T_world_from_grasp[:, 2, :3], corners) + T_world_from_grasp[:, 2, 3, None, None]
-    return z.reshape(len(z), -1).min(1) if len(z) else np.zeros(0)
+    return z.reshape(len(z), -1).min(1)

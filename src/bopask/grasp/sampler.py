@@ -9,13 +9,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from bopask.grasp.antipodal import antipodal_pairs, fibonacci_hemisphere
-from bopask.grasp.closing import Closure, close_fingers
+from bopask.grasp.closing import close_fingers
 from bopask.grasp.collision import lowest_z
 from bopask.grasp.force_closure import cone_margin
 from bopask.grasp.frames import frames_around_axes
 from bopask.grasp.gripper import Gripper
-
-FLOOR_SLACK_M = 1e-4  # a re-closed hand stops this much above the floor (float32 closing rounds)
 
 
 @dataclass(frozen=True)
@@ -114,46 +112,9 @@ def sample_grasps(points: np.ndarray, normals: np.ndarray, gripper: Gripper, par
         T, pair, width0, max_depth = T[keep], pair[keep], width0[keep], max_depth[keep]
     cl = close_fingers(T, gripper.opening_m(width0), points, normals, gripper, params.min_depth_m,
                       max_depth, check_normals, edge_points)
-    if floor_z_m is not None:
-        cl = _above_floor(cl, T, width0, max_depth, floor_z_m, points, normals, gripper, params, check_normals,
-                          edge_points)
     # Every normal of both contact patches must lie in its friction cone: an edge contact fails.
     margin = cone_margin(cl.cone_cos, params.mu)
     score = contact_scores(cl.contacts, cl.normals, cl.T_frame_from_grasp[:, :3, 0], margin)
     keep = np.flatnonzero(cl.ok & (margin >= params.min_cone_margin) & (score > 0))
     return GraspSet(cl.T_frame_from_grasp[keep], cl.width_m[keep], cl.contacts[keep], cl.normals[keep],
                     score[keep])
-
-
-FLOOR_PASSES = 3  # re-closings of a hand that centring on its contacts tipped below the floor
-
-
-def _above_floor(cl: Closure, T: np.ndarray, width0: np.ndarray, max_depth: np.ndarray, floor_z_m: float,
-                 points: np.ndarray, normals: np.ndarray, gripper: Gripper, params: SamplerParams,
-                 check_normals: np.ndarray | None, edge_points: np.ndarray | None) -> Closure:
-    """The closure cl of frames T (G, 4, 4) with every closed hand above floor_z_m [m]: re-centring on its
-    contacts and the contacts' width move a hand whose closing axis is tilted, so one that ends below the
-    floor is closed again from its frame, moved in less by what it lacks (its contacts found anew at that
-    depth, on the object's points); one still below after FLOOR_PASSES, or short of min_depth, is dropped."""
-    ok = cl.ok.copy()
-    out = {f: getattr(cl, f).copy() for f in ("T_frame_from_grasp", "width_m", "contacts", "normals", "cone_cos")}
-    max_depth = np.asarray(max_depth, float).copy()
-    down = np.maximum(-T[:, 2, 2], 1e-6)
-    for _ in range(FLOOR_PASSES):
-        low = np.flatnonzero(ok)
-        lack = floor_z_m - lowest_z(out["T_frame_from_grasp"][low], gripper.opening_m(out["width_m"][low]), gripper)
-        low = low[lack > 0]
-        if len(low) == 0:
-            break
-        went = np.einsum("gi,gi->g", out["T_frame_from_grasp"][low, :3, 3] - T[low, :3, 3], T[low, :3, 2])
-        max_depth[low] = np.minimum(max_depth[low], went) - lack[lack > 0] / down[low] - FLOOR_SLACK_M
-        again = close_fingers(T[low], gripper.opening_m(width0[low]), points, normals, gripper, params.min_depth_m,
-                              max_depth[low], check_normals, edge_points)
-        for f in out:
-            out[f][low] = getattr(again, f)
-        ok[low] = again.ok
-    else:
-        low = np.flatnonzero(ok)
-        ok[low] = lowest_z(out["T_frame_from_grasp"][low], gripper.opening_m(out["width_m"][low]), gripper) >= floor_z_m
-    return Closure(out["T_frame_from_grasp"], out["width_m"], out["contacts"], out["normals"],
-                   np.where(ok, out["cone_cos"], -1.0), ok)
