@@ -215,12 +215,149 @@ def contact_ok(c_cam: np.ndarray, axis: np.ndarray, core_pts: np.ndarray, core_n
     return bool(above and behind)
 
 
-def holdable(mask: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_world_from_cam: np.ndarray
-             ) -> tuple[bool, float]:
+# A box model of the Franka Hand [m] (its published dimensions, independent of bopask.grasp): two fingers of
+# 12 mm (closing axis) x 20 mm x 45 mm (approach) and the hand body behind them, 204 x 63 x 58 mm.
+FINGER_M = (0.012, 0.020, 0.045)
+PALM_M = (0.204, 0.063, 0.058)
+HAND_CLEARANCE_M = 0.005  # the fingers open this much beyond the object on each side while moving in
+TABLE_GAP_M = 0.002  # no part of the hand lower than this over the table
+PAST_WIDEST_M = 0.002  # what lies beyond the fingertips stays within the pads' span to this
+COLUMN_STEP_M = 0.005  # neighbour points extended down to the table at this spacing
+CENTRE_GRID_M = 0.02  # hand centres: one per cell of this grid over the core's footprint, and its centroid
+TIP_DEPTHS = 12  # fingertip depths tried through the object along each approach
+REACH_M = 0.25  # neighbour points farther than this in plan from the object's footprint cannot touch the hand
+
+
+def _rot(axis: np.ndarray, deg: float) -> np.ndarray:
+    """Rotation (3, 3) by deg [deg] about the unit vector axis (3,) (Rodrigues)."""
+    a = np.deg2rad(deg)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(a) * k + (1 - np.cos(a)) * k @ k
+
+
+def hand_frames(az_step_deg: float = 10.0, tilts_deg=(0, 10, 20, 30, 40, 50, 60, 70, 80, 90)) -> list[np.ndarray]:
+    """Hand orientations (3, 3) [world from hand: columns closing axis x, finger-width axis y, approach z
+    (into the object)]: closing axes every az_step_deg round the vertical, the approach tilted from straight
+    down about the closing axis (either way) and about the width axis (either way) by tilts_deg."""
+    out = []
+    for az in np.arange(0.0, 180.0, az_step_deg):
+        x = np.array([np.cos(np.deg2rad(az)), np.sin(np.deg2rad(az)), 0.0])
+        base = np.stack([x, np.cross([0.0, 0.0, -1.0], x), [0.0, 0.0, -1.0]], 1)
+        for t in sorted({s * t for t in tilts_deg for s in (1, -1)}):
+            out.append(_rot(x, t) @ base)
+            if t:
+                y = base[:, 1]
+                out.append(_rot(y, t) @ base)
+    return out
+
+
+def _in_box(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(P, N) bool: points q (N, 3) inside each of P axis-aligned boxes lo, hi (P, 3) of their frame."""
+    return np.all((q[None] >= lo[:, None]) & (q[None] <= hi[:, None]), axis=2)
+
+
+def blocked_by_neighbours(mask: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_world_from_cam: np.ndarray,
+                          others: np.ndarray) -> bool:
+    """Whether every hand pose that straddles the object of mask (H, W) bool, clear of the table, meets the
+    measured points of what stands beside it; False when no neighbour point is within reach or no pose
+    straddles it clear of the table (the table, not a neighbour, is then what limits the hand).
+
+    A brute-force sweep (`hand_frames`: closing axes every 10 deg, approaches tilted 0-90 deg in 10 deg steps both
+    ways about both hand axes) of the box hand above (FINGER_M, PALM_M): at a core point in each CENTRE_GRID_M
+    cell of the eroded core's footprint (and its centroid), the fingertips at TIP_DEPTHS depths through the
+    object along the approach (a sparser sweep, 5 cm and 15 deg, missed the banana's free poses). A pose
+    straddles when core points lie between the finger pads and none beyond the fingertips lies outside
+    their span (by PAST_WIDEST_M: the tips are past the object's widest part there), and the outermost
+    core points on each side (within 3 mm) include one whose normal is within NORMAL_CONE_DEG of the closing
+    axis (a face the pads can squeeze) or within 30 deg of vertical (a top face's edge, the wall under it
+    unseen); it is centred across them, opened
+    HAND_CLEARANCE_M beyond them on each side (at most MAX_OPENING_M), no core point is in the hand body
+    (the object is not taller than the fingers reach) and no box is lower than TABLE_GAP_M. Neighbour
+    points: valid, non-flying depth more than ON_TABLE_M above the table, outside the mask grown by twice its
+    erosion (its smeared edge) and inside `others` (H, W) bool (the pixels allowed to block), each extended
+    straight down to the table (objects stand on it: under a measured top there is the object, not free space)."""
+    from bopask.geometry import backproject, transform_points
+    from bopask.perception.cloud import estimate_normals, flying_pixels, valid_depth
+
+    core_w = core_world(mask, depth_m, K, T_world_from_cam)
+    if len(core_w) < 3:
+        return False
+    z_med = float(np.median(depth_m[mask & valid_depth(depth_m)]))
+    band = ndimage.binary_dilation(mask, iterations=2 * erosion_px(z_med, K[0, 0]))
+    nb = transform_points(T_world_from_cam, backproject(
+        depth_m, K, others & ~band & valid_depth(depth_m) & ~flying_pixels(depth_m))[0])
+    nb = nb[nb[:, 2] > ON_TABLE_M]
+    if len(nb):
+        nb = nb[cKDTree(core_w[:, :2]).query(nb[:, :2])[0] <= REACH_M]
+    if len(nb) == 0:
+        return False
+    # 3 mm voxels: each holds its measured points' centroid (the sweep's cost, not its answer, depends on it).
+    vox = lambda p, e: np.unique(np.floor(p / e).astype(np.int64), axis=0, return_inverse=True)[1].ravel()  # noqa: E731
+    def down(p, e=0.003):
+        inv = vox(p, e)
+        cnt = np.bincount(inv)
+        return np.stack([np.bincount(inv, p[:, i]) / cnt for i in range(3)], 1)
+    obj, nb = down(core_w), down(nb)
+    # What stands on the table is solid under its measured top (a 2.5-D scene): each point extends to the table.
+    steps = np.arange(0.0, float(nb[:, 2].max()), COLUMN_STEP_M)
+    col = nb[:, None, :] - steps[None, :, None] * np.array([0.0, 0.0, 1.0])
+    nb = down(col[col[:, :, 2] > ON_TABLE_M], COLUMN_STEP_M)
+    cam_w = np.asarray(T_world_from_cam, float)[:3, 3]
+    obj_n = estimate_normals(obj, k=20, radius=0.01, towards=cam_w)
+    cone = np.cos(np.deg2rad(NORMAL_CONE_DEG))
+    rim = np.abs(obj_n[:, 2]) >= np.cos(np.deg2rad(30.0))  # a top face's edge: the wall under it is unseen
+    cell = np.floor(core_w[:, :2] / CENTRE_GRID_M).astype(np.int64)
+    _, first = np.unique(cell, axis=0, return_index=True)
+    centres = np.vstack([core_w[first], core_w.mean(0)])
+    fx, fy, fl = FINGER_M
+    px, py, pz = PALM_M
+    straddles = False
+    for R in hand_frames():
+        q_obj, q_nb, n_x = obj @ R, nb @ R, obj_n @ R[:, 0]  # hand axes (closing x, width y, approach z)
+        for c in centres @ R:
+            zs = q_obj[:, 2] - c[2]
+            for tip in np.linspace(zs.min() + 0.005, zs.max() + 0.005, TIP_DEPTHS):
+                o = np.array([c[0], c[1], c[2] + tip])  # fingertip centre, hand axes
+                d = q_obj - o
+                slab = (np.abs(d[:, 1]) <= fy / 2) & (d[:, 2] >= -fl) & (d[:, 2] <= 0)
+                if slab.sum() < 3:
+                    continue
+                lo_x, hi_x = d[slab, 0].min(), d[slab, 0].max()
+                half = (hi_x - lo_x) / 2 + HAND_CLEARANCE_M
+                beyond = (np.abs(d[:, 1]) <= fy / 2) & (d[:, 2] > 0)
+                if 2 * half > MAX_OPENING_M or (beyond.any() and (d[beyond, 0].min() < lo_x - PAST_WIDEST_M
+                                                                   or d[beyond, 0].max() > hi_x + PAST_WIDEST_M)):
+                    continue  # too wide, or the pads squeeze a slope that widens past the tips: no hold
+                side_lo, side_hi = slab & (d[:, 0] <= lo_x + 0.003), slab & (d[:, 0] >= hi_x - 0.003)
+                face = (np.abs(n_x) >= cone) | rim
+                if not (face[side_lo].any() and face[side_hi].any()):
+                    continue  # a side seen facing away from the closing axis: the pads would slip off it
+                o[0] += (lo_x + hi_x) / 2
+                lo = np.array([[half, -fy / 2, -fl], [-half - fx, -fy / 2, -fl], [-px / 2, -py / 2, -fl - pz]])
+                hi = np.array([[half + fx, fy / 2, 0], [-half, fy / 2, 0], [px / 2, py / 2, -fl]])
+                lo, hi = lo + o, hi + o
+                if _in_box(q_obj, lo[2:], hi[2:]).any():
+                    continue  # the object reaches into the hand body: the fingers cannot go this deep
+                corners = np.stack(np.meshgrid(*[[0, 1]] * 3, indexing="ij"), -1).reshape(-1, 3)
+                world_z = np.einsum("pkj,j->pk", np.where(corners[None] == 0, lo[:, None], hi[:, None]), R[2])
+                if world_z.min() < TABLE_GAP_M:
+                    continue
+                straddles = True
+                gap_lo = np.array([[-half, -fy / 2, -fl]]) + o
+                gap_hi = np.array([[half, fy / 2, 0]]) + o
+                if not (_in_box(q_nb, lo, hi).any() or _in_box(q_nb, gap_lo, gap_hi).any()):
+                    return False
+    return straddles
+
+
+def holdable(mask: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_world_from_cam: np.ndarray,
+             others: np.ndarray | None = None) -> tuple[bool, float]:
     """Whether an 80 mm parallel gripper can hold the object of mask (H, W) bool, and its narrowest horizontal
     extent [m]: the short side of the min-area rectangle of its eroded core's footprint (core points on the
     table left out) at most MAX_OPENING_M − HOLD_MARGIN_M, with depth on MIN_INTERIOR_DEPTH of the mask's
-    interior (the mask eroded as `core_mask`; else transparent, black or shiny) and MIN_CORE_PX core pixels."""
+    interior (the mask eroded as `core_mask`; else transparent, black or shiny) and MIN_CORE_PX core pixels,
+    and, given the pixels others (H, W) bool of everything else in the scene, not `blocked_by_neighbours`
+    (the measured points beside it meet every hand pose that straddles it: it cannot be reached there)."""
     from bopask.perception.cloud import valid_depth
 
     ok = mask & valid_depth(depth_m)
@@ -231,7 +368,9 @@ def holdable(mask: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_world_from_
     if len(core_w) < MIN_CORE_PX or seen < MIN_INTERIOR_DEPTH:
         return False, float(min_area_rect(core_w[:, :2])[0][0]) if len(core_w) >= 3 else 0.0
     narrow = float(min_area_rect(core_w[:, :2])[0][0])
-    return narrow <= MAX_OPENING_M - HOLD_MARGIN_M, narrow
+    if narrow > MAX_OPENING_M - HOLD_MARGIN_M:
+        return False, narrow
+    return others is None or not blocked_by_neighbours(mask, depth_m, K, T_world_from_cam, others), narrow
 
 
 def grasp_records(cap, T_world_from_cam: np.ndarray, n_tab: np.ndarray, d_tab: float, objects: list[dict]
@@ -245,7 +384,7 @@ def grasp_records(cap, T_world_from_cam: np.ndarray, n_tab: np.ndarray, d_tab: f
     by_id = {o["id"]: o for o in objects}
     out = []
     for iid, m in masked_instances(cap):
-        can, narrow = holdable(m, cap.depth_m, cap.K, T_world_from_cam)
+        can, narrow = holdable(m, cap.depth_m, cap.K, T_world_from_cam, ~m)
         got = by_id.get(iid, {"grasps": []})["grasps"]
         passing = []
         if got:

@@ -1,5 +1,7 @@
 """Grasps on real captures (../shared/data/real) against independent truths (tests/helpers_real.py): which
-objects an 80 mm gripper can hold (`holdable`: the eroded mask core's narrowest side, depth on its interior)
+objects an 80 mm gripper can hold (`holdable`: the eroded mask core's narrowest side, depth on its interior,
+and not walled in: a brute-force sweep of a box model of the Franka hand finds a straddling pose clear of the
+table and of the neighbours' measured points, `blocked_by_neighbours`)
 and the contact test of a grasp (`contact_ok`), counted once (`grasp_records`) for these tests and for
 bench/bench_real.py. Issue 14's targets per source: every holdable object gets >= 1 grasp, >= 90% of the
 top-5 grasps pass; where the code does not reach one yet the test is a strict xfail naming what remains."""
@@ -14,7 +16,7 @@ from bopask.geometry import invert_T, transform_points
 from bopask.grasp.run import GraspsConfig, grasps
 from bopask.io.capture import load_capture
 from bopask.world.capture import capture_world
-from helpers_real import MAX_OPENING_M, core_world, erosion_px, frames, grasp_records, min_area_rect
+from helpers_real import MAX_OPENING_M, core_world, erosion_px, frames, grasp_records, holdable, min_area_rect
 
 pytestmark = pytest.mark.slow
 
@@ -23,13 +25,13 @@ MASKED = ("sixdof_graspnet_demo", "gqcnn_primesense", "graspnet1b_kinect")
 MISSING = {"sixdof_graspnet_demo": "mustard: side view, its front face fits a circle: completed as a 0.11 m "
                                    "solid of revolution, too wide",
            "gqcnn_primesense": "single_object_1: no antipodal pair on its completed cloud",
-           "graspnet1b_kinect": "4 of 8 without a grasp: banana 6 (flattened depth: hidden walls only 5-9 mm up, no "
+           "graspnet1b_kinect": "3 of 7 without a grasp: banana 6 (flattened depth: hidden walls only 5-9 mm up, no "
                                 "pair the fingers pass by 4 mm with the tips 2 mm over the table), lying bottle 62 (its "
                                 "from-above candidates end < 0.5 mm under the 2 mm table clearance; closed above it, "
                                 "their far contacts are on the prism wall the depth veil puts 1.4 cm past its far "
-                                "side), bottle 39 (blocked: across its 7.6 cm width the 204 mm palm meets the measured "
-                                "points of the 16 cm box or the can beside it), block 27 (no antipodal pair on its "
-                                "revolution)"}
+                                "side), block 27 (no antipodal pair on its revolution); bottle 39 is not holdable "
+                                "there (blocked_by_neighbours: every straddling pose of the box hand meets measured "
+                                "points of the box, the can or the unmasked depth beside the box; neither alone)"}
 FAILING_TOP5: dict[str, str] = {}
 
 
@@ -102,3 +104,32 @@ def test_graspnet1b_box_best_grasp_closes_across_its_narrow_side(real_root):
     assert np.all(cKDTree(core_w[:, :2]).query(c_w[:, :2])[0] < 0.01)
     assert np.all(c_w[:, 2] < core_w[:, 2].max())
     assert all({r["id"]: r for r in rec}[1]["passing"])
+
+
+def _top_down_scene(walls: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Depth (H, W) [m] of a camera 0.5 m straight above a table, K, T_world_from_cam and the mask of a 4 cm
+    cube at the centre; with walls, 10 cm high blocks stand 1 cm from each of its sides."""
+    K = np.array([[600.0, 0, 200], [0, 600.0, 200], [0, 0, 1]])
+    T_wc = np.array([[1.0, 0, 0, 0], [0, -1, 0, 0], [0, 0, -1, 0.5], [0, 0, 0, 1]])
+    depth = np.full((400, 400), 0.5)
+    px = lambda x_m, z_m: int(round(200 + 600 * x_m / z_m))  # noqa: E731
+    c = slice(px(-0.02, 0.46), px(0.02, 0.46))
+    if walls:
+        o, i = px(-0.08, 0.4), px(-0.03, 0.4)
+        depth[o:400 - o, o:400 - o] = 0.4
+        depth[i:400 - i, i:400 - i] = 0.5
+    depth[c, c] = 0.46
+    mask = np.zeros(depth.shape, bool)
+    mask[c, c] = True
+    return depth, K, T_wc, mask
+
+
+@pytest.mark.parametrize("walls", [False, True])
+def test_holdable_leaves_out_an_object_its_neighbours_wall_in(walls):
+    """The truth's reach check (`helpers_real.blocked_by_neighbours`) on a rendered top view: a 4 cm cube alone is
+    holdable; walled in 1 cm away by 10 cm high blocks (thinner gaps than a finger, taller than the fingers
+    reach), no hand pose straddles it clear of them."""
+    depth, K, T_wc, mask = _top_down_scene(walls)
+    can, narrow = holdable(mask, depth, K, T_wc, ~mask)
+    assert 0.02 < narrow <= 0.04  # the eroded core of the 4 cm face
+    assert can is not walls
