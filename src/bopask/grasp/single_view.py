@@ -19,10 +19,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.ndimage import minimum_filter
-from scipy.spatial import ConvexHull, QhullError, cKDTree
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import ConvexHull, Delaunay, QhullError, cKDTree
 
 from bopask.geometry import project, transform_points
-from bopask.perception.cloud import noise_sigma_m, voxel_down_normals
+from bopask.perception.cloud import VOXEL_M, noise_sigma_m, voxel_down_normals
 
 MIN_Z_M = 0.003  # object points this close to the table are table or mask leakage
 SUPPORT_M = 0.008  # a hidden wall this close in plan to a measured point is where the measurement ends
@@ -38,7 +40,7 @@ class ObjectCloud:
     points: np.ndarray  # (N, 3) reliable observed points, then hypothesised hidden ones
     normals: np.ndarray  # (N, 3) unit outward normals
     observed: np.ndarray  # (N,) bool: True for measured points
-    primitive: str  # "revolution" | "prism" | "none"
+    primitive: str  # "revolution" | "mirror" | "prism" | "none"
     supported: np.ndarray | None = None  # (N,) bool: measured, or hidden where the evidence fixes it (None: all)
 
 
@@ -161,26 +163,104 @@ def outer_normals(points: np.ndarray, normals: np.ndarray, centre_xy: np.ndarray
     return out
 
 
-def prism_walls(points: np.ndarray, spacing_m: float, near_m: float = 0.015) -> tuple[np.ndarray, np.ndarray]:
-    """Vertical walls over the convex hull of the points' footprint, each up to WALL_TOP_MARGIN_M below the
-    highest point within near_m [m] of it in plan, sampled every spacing_m [m]. Returns points (M, 3),
-    normals (M, 3)."""
+# Measured points closer than this in plan are one surface (6 mm voxels' centroids lie up to two voxels apart);
+# the triangles of a wider gap are where a concavity may be.
+BRIDGE_M = 2 * VOXEL_M
+# A concavity this shallow (from the convex hull) keeps the hull's wall: a finger closing on it meets the object
+# at most this much further in.
+POCKET_M = SUPPORT_M
+# A concavity is air, not unmeasured object (an occluded or missing part, the unseen back), when the camera saw
+# through this share of it, at half the height of the object beside it.
+POCKET_SEEN_EMPTY = 0.5
+OUTLINE_SMOOTH_M = 0.01  # a concavity's outline (through its outermost points) has its normals averaged over this
+
+
+def footprint_edges(points: np.ndarray, seen_empty_fn: Callable[[np.ndarray], np.ndarray] | None = None,
+                    near_m: float = 0.015) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The outline of an object's footprint from its points (N, 3) [m, world]: segment starts (E, 2), ends
+    (E, 2) and unit outward normals (E, 2) in plan.
+
+    The convex hull of the points in plan, except over the concavities the camera saw through: the
+    Delaunay triangles of the points with a side longer than BRIDGE_M, connected to each other and to the
+    hull, deeper than POCKET_M from it, with POCKET_SEEN_EMPTY of their centroids seen empty by
+    `seen_empty_fn` (world points (M, 3) → (M,) bool) at half the height of the highest point within near_m
+    [m]. There the outline follows the concavity's outermost points (a T, an L, a banana's inner side), its
+    normals averaged over OUTLINE_SMOOTH_M; without seen_empty_fn it is the hull."""
+    empty = np.zeros((0, 2))
     xy = points[:, :2]
     try:
         hull = ConvexHull(xy)
-    except QhullError:
-        return np.zeros((0, 3)), np.zeros((0, 3))
+    except QhullError:  # collinear or too few points
+        return empty, empty, empty
     ring = xy[hull.vertices]  # counter-clockwise
-    a, b = ring, np.roll(ring, -1, axis=0)
+    seg = np.roll(ring, -1, axis=0) - ring
+    hull_edges = ring, np.roll(ring, -1, axis=0), np.stack([seg[:, 1], -seg[:, 0]], 1) / np.linalg.norm(
+        seg, axis=1)[:, None]  # right of a ccw edge
+    if seen_empty_fn is None:
+        return hull_edges
+    tri = Delaunay(xy)
+    simp, nbr = tri.simplices, tri.neighbors
+    corner = xy[simp]  # (T, 3, 2)
+    dropped = np.linalg.norm(corner - np.roll(corner, -1, axis=1), axis=2).max(1) > BRIDGE_M
+    d_idx = np.flatnonzero(dropped)
+    pos = np.full(len(simp), -1)
+    pos[d_idx] = np.arange(len(d_idx))
+    nb = nbr[d_idx]
+    link = (nb >= 0) & dropped[np.maximum(nb, 0)]
+    rows = np.repeat(np.arange(len(d_idx)), 3)[link.ravel()]
+    n_comp, comp = connected_components(coo_matrix((np.ones(len(rows)), (rows, pos[nb[link]])),
+                                                   shape=(len(d_idx),) * 2), directed=False)
+    # How far inside the hull a point lies: its distance to the nearest hull edge (n·x + d ≤ 0 inside).
+    depth = -(xy @ hull.equations[:, :2].T + hull.equations[:, 2]).max(1)
+    on_hull = np.zeros(n_comp, bool)
+    np.logical_or.at(on_hull, comp, (nb < 0).any(1))
+    deepest = np.zeros(n_comp)
+    np.maximum.at(deepest, comp, depth[simp[d_idx]].max(1))
+    cand = np.flatnonzero((on_hull & (deepest > POCKET_M))[comp])  # into d_idx
+    if len(cand) == 0:
+        return hull_edges
+    centre = corner[d_idx[cand]].mean(1)
+    hits = cKDTree(xy).query_ball_point(centre, near_m)
+    half = np.array([points[h, 2].max() / 2 if h else points[:, 2].max() / 2 for h in hits])
+    seen = np.zeros(n_comp)
+    np.add.at(seen, comp[cand], seen_empty_fn(np.column_stack([centre, half])))
+    open_comp = seen >= POCKET_SEEN_EMPTY * np.maximum(np.bincount(comp[cand], minlength=n_comp), 1)
+    open_comp &= on_hull & (deepest > POCKET_M)
+    if not open_comp.any():
+        return hull_edges
+    inside = np.ones(len(simp), bool)
+    inside[d_idx[open_comp[comp]]] = False
+    t, k = np.nonzero(inside[:, None] & ((nbr < 0) | ~inside[np.maximum(nbr, 0)]))
+    a, b, opp = xy[simp[t, (k + 1) % 3]], xy[simp[t, (k + 2) % 3]], xy[simp[t, k]]
+    seg = b - a
+    out_n = np.stack([seg[:, 1], -seg[:, 0]], 1) / np.maximum(np.linalg.norm(seg, axis=1), 1e-12)[:, None]
+    out_n *= np.where(np.einsum("ij,ij->i", out_n, opp - a) > 0, -1.0, 1.0)[:, None]
+    # The hull's edges are straight; the outline through a concavity's outermost points zigzags: each of its
+    # edges takes the length-weighted mean normal of those near it (the normal of their chord).
+    pocket = nbr[t, k] >= 0
+    mid, w = (a + b)[pocket] / 2, np.linalg.norm(seg[pocket], axis=1)
+    near = cKDTree(mid).sparse_distance_matrix(cKDTree(mid), OUTLINE_SMOOTH_M, output_type="coo_matrix")
+    avg = coo_matrix((w[near.col], (near.row, near.col)), shape=(len(mid),) * 2) @ out_n[pocket]
+    avg += w[:, None] * out_n[pocket]  # the distance matrix leaves out each edge itself
+    out_n[pocket] = avg / np.maximum(np.linalg.norm(avg, axis=1), 1e-12)[:, None]
+    return a, b, out_n
+
+
+def prism_walls(points: np.ndarray, spacing_m: float, near_m: float = 0.015,
+                seen_empty_fn: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Vertical walls over the outline of the points' footprint (`footprint_edges`, concavities the camera saw
+    through by seen_empty_fn left open), each up to WALL_TOP_MARGIN_M below the highest point within near_m [m]
+    of it in plan, sampled every spacing_m [m]. Returns points (M, 3), normals (M, 3)."""
+    a, b, out_n = footprint_edges(points, seen_empty_fn, near_m)
+    if len(a) == 0:
+        return np.zeros((0, 3)), np.zeros((0, 3))
     seg = b - a
     length = np.linalg.norm(seg, axis=1)
-    out_n = np.stack([seg[:, 1], -seg[:, 0]], 1) / np.maximum(length, 1e-12)[:, None]  # right of a ccw edge
     counts = np.maximum(1, np.ceil(length / spacing_m).astype(int))
     e = np.repeat(np.arange(len(seg)), counts)
     t = (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) + 0.5) / counts[e]
     base = a[e] + t[:, None] * seg[e]
-    tree = cKDTree(xy)
-    hits = tree.query_ball_point(base, near_m)
+    hits = cKDTree(points[:, :2]).query_ball_point(base, near_m)
     top = np.array([points[h, 2].max() if h else points[:, 2].max() for h in hits])
     levels = np.arange(MIN_Z_M + spacing_m / 2, top.max() + 1e-9, spacing_m)
     keep = levels[None, :] <= top[:, None] - WALL_TOP_MARGIN_M
@@ -194,22 +274,28 @@ FREE_TOL_M = 0.005  # a hidden point this much (plus 3 σ of depth noise) in fro
 FREE_WINDOW_PX = 5  # ... the nearest depth over this window: at a silhouette, depth and mask disagree by a pixel or two
 
 
+def _in_image(points_world: np.ndarray, shape: tuple[int, int], K: np.ndarray, T_cam_from_world: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Which points (N, 3) [m, world] project into an image of shape (H, W) (N,) bool, and for those their
+    pixel columns, rows (int) and depths [m]."""
+    p = transform_points(T_cam_from_world, points_world) if len(points_world) else np.zeros((0, 3))
+    uv = np.round(project(p, K)) if len(p) else np.zeros((0, 2))
+    H, W = shape
+    ok = (p[:, 2] > 0) & np.all(np.isfinite(uv), axis=1)
+    ok[ok] = (uv[ok, 0] >= 0) & (uv[ok, 0] < W) & (uv[ok, 1] >= 0) & (uv[ok, 1] < H)
+    return ok, uv[ok, 0].astype(int), uv[ok, 1].astype(int), p[ok, 2]
+
+
 def seen_empty(points_world: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_cam_from_world: np.ndarray
                ) -> np.ndarray:
     """(N,) bool: points (N, 3) [m, world] in space the camera saw through: in front, by FREE_TOL_M + 3 σ,
     of the nearest valid depth (H, W) [m] within FREE_WINDOW_PX of their pixel (intrinsics K (3, 3)).
     Points outside the image or over missing depth are not known to be empty."""
     out = np.zeros(len(points_world), bool)
-    if len(points_world) == 0:
-        return out
-    p = transform_points(T_cam_from_world, points_world)
-    uv = np.round(project(p, K))
-    H, W = depth_m.shape
-    ok = (p[:, 2] > 0) & np.all(np.isfinite(uv), axis=1)
-    ok[ok] = (uv[ok, 0] >= 0) & (uv[ok, 0] < W) & (uv[ok, 1] >= 0) & (uv[ok, 1] < H)
+    ok, u, v, z = _in_image(points_world, depth_m.shape, K, T_cam_from_world)
     if not ok.any():
         return out
-    u, v = uv[ok, 0].astype(int), uv[ok, 1].astype(int)
+    H, W = depth_m.shape
     r = FREE_WINDOW_PX // 2
     lo_u, hi_u, lo_v, hi_v = max(0, u.min() - r), min(W, u.max() + r + 1), max(0, v.min() - r), min(H, v.max() + r + 1)
     crop = depth_m[lo_v:hi_v, lo_u:hi_u]
@@ -217,16 +303,102 @@ def seen_empty(points_world: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_c
     z_seen = near[v - lo_v, u - lo_u]
     known = np.isfinite(z_seen)
     z_seen = np.where(known, z_seen, 0.0)
-    out[ok] = known & (p[ok, 2] < z_seen - FREE_TOL_M - 3 * noise_sigma_m(z_seen))
+    out[ok] = known & (z < z_seen - FREE_TOL_M - 3 * noise_sigma_m(z_seen))
+    return out
+
+
+# The axis of a solid of revolution lies in the plane through the camera that halves its outline: an outline
+# off-centre by more than this (or ASYM_FRAC of the radius) on most heights belongs to another shape.
+ASYM_MIN_M = 0.008
+ASYM_FRAC = 0.15
+SIL_BIN_M = 0.01
+
+
+def _bin_radii(points: np.ndarray, side_p: np.ndarray, centre_xy: np.ndarray) -> list[tuple[int, float]]:
+    """(height bin, radius [m]) per SIL_BIN_M bin holding 5 side points (S, 3) and 5 points (N, 3): the side
+    points' RMS distance from the vertical axis through centre_xy (2,)."""
+    rho = np.linalg.norm(side_p[:, :2] - centre_xy, axis=1)
+    b_side = np.floor(side_p[:, 2] / SIL_BIN_M).astype(np.int64)
+    b_all = np.floor(points[:, 2] / SIL_BIN_M).astype(np.int64)
+    return [(int(b), float(np.sqrt(np.mean(rho[b_side == b] ** 2)))) for b in np.unique(b_side)
+            if (b_side == b).sum() >= 5 and (b_all == b).sum() >= 5]
+
+
+def outline_centred(points: np.ndarray, side_p: np.ndarray, centre_xy: np.ndarray, viewpoint: np.ndarray,
+                    seen_behind_fn: Callable[[np.ndarray], np.ndarray] | None = None) -> bool:
+    """Whether the solid of revolution about the vertical axis through centre_xy (2,) [m] that the side points
+    side_p (S, 3) fix (`_bin_radii`) has, seen from viewpoint (3,), the outline of the object's points (N, 3)
+    [m, world]: in the median height bin its axis off the middle of their angular extent (about the camera, in
+    plan) by at most max(ASYM_MIN_M, ASYM_FRAC · radius). A circle fitted to one face of a flattened bottle or
+    a box's rounded corner puts the axis off-centre, its silhouette reaching past the one the camera saw. Bins
+    whose predicted outline on the short side is behind another surface (`seen_behind_fn`: a neighbour hides
+    it) do not count; with the camera inside the radius in plan there is no outline to compare."""
+    bins = _bin_radii(points, side_p, centre_xy)
+    u = centre_xy - viewpoint[:2]
+    dist = float(np.linalg.norm(u))
+    if not bins or dist <= max(r for _, r in bins):
+        return True
+    u /= dist
+    lat = np.array([-u[1], u[0]])
+    b_all = np.floor(points[:, 2] / SIL_BIN_M).astype(np.int64)
+    offsets, tips, radii = [], [], []
+    for b, r in bins:
+        q = points[b_all == b]
+        rel = q[:, :2] - viewpoint[:2]
+        ang = np.arctan2(rel @ lat, rel @ u)  # lateral angle about the camera, 0 towards the axis
+        half = np.arcsin(r / dist)
+        off = (dist * (half - ang.max()) - dist * (half + ang.min())) / 2  # > 0: reaching past on the +lat side
+        sa, sg = r / dist, 1.0 if off > 0 else -1.0
+        tips.append(np.r_[centre_xy + r * (-sa * u + sg * np.sqrt(1 - sa * sa) * lat), q[:, 2].mean()])
+        offsets.append(abs(off))
+        radii.append(r)
+    counted = np.ones(len(offsets), bool) if seen_behind_fn is None else ~seen_behind_fn(np.asarray(tips))
+    if not counted.any():
+        return True
+    excess = np.asarray(offsets)[counted] - np.maximum(ASYM_MIN_M, ASYM_FRAC * np.asarray(radii)[counted])
+    return bool(np.median(excess) <= 0)
+
+
+def mirrored(points: np.ndarray, normals: np.ndarray, viewpoint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Copies of points and unit normals (N, 3) mirrored about the vertical plane facing the camera (its
+    normal the horizontal direction from viewpoint (3,) to the points' centroid) through the rearmost point:
+    the hidden back of an object symmetric front to back (a bottle, a flattened can), at least as deep as
+    what was seen of it. Returns (N, 3), (N, 3)."""
+    m = points[:, :2].mean(0) - viewpoint[:2]
+    m = np.r_[m / max(float(np.linalg.norm(m)), 1e-12), 0.0]
+    d = points @ m
+    return points + 2 * (d.max() - d)[:, None] * m, normals - 2 * (normals @ m)[:, None] * m
+
+
+def seen_behind(points_world: np.ndarray, depth_m: np.ndarray, K: np.ndarray, T_cam_from_world: np.ndarray
+                ) -> np.ndarray:
+    """(N,) bool: points (N, 3) [m, world] behind a surface the camera measured: the valid depth (H, W) [m] at
+    their pixel (intrinsics K (3, 3)) nearer than them by FREE_TOL_M + 3 σ. Outside the image: False."""
+    out = np.zeros(len(points_world), bool)
+    ok, u, v, z = _in_image(points_world, depth_m.shape, K, T_cam_from_world)
+    z_seen = depth_m[v, u]
+    known = np.isfinite(z_seen) & (z_seen > 0)
+    z_seen = np.where(known, z_seen, 0.0)
+    out[ok] = known & (z_seen < z - FREE_TOL_M - 3 * noise_sigma_m(z_seen))
     return out
 
 
 def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float = 0.004,
-                    seen_empty_fn: Callable[[np.ndarray], np.ndarray] | None = None) -> ObjectCloud:
+                    seen_empty_fn: Callable[[np.ndarray], np.ndarray] | None = None,
+                    seen_behind_fn: Callable[[np.ndarray], np.ndarray] | None = None,
+                    outside_fn: Callable[[np.ndarray], np.ndarray] | None = None) -> ObjectCloud:
     """An object's observed points (N, 3) [m, world] with reliable normals, plus the hidden side of the
     fitted primitive wherever no reliable measurement is near or the surface faces away from the camera,
     and not where `seen_empty_fn` (world points (M, 3) → (M,) bool, e.g. `seen_empty`) says the camera saw
-    through. viewpoint: the camera centre (3,) in the world frame."""
+    through. viewpoint: the camera centre (3,) in the world frame.
+
+    Sides on a vertical axis (a circle or their normals) make a revolution where its outline is the one seen
+    (`outline_centred`, which asks `seen_behind_fn`, e.g. `seen_behind`, where another surface hides it); a
+    curved face whose circle is off-centre of the
+    outline is mirrored to the back (`mirrored`: a bottle's flattened body), its copies kept only where
+    `outside_fn` ((M, 3) → (M,) bool) does not put them outside the object's outline in the image (the mirror's
+    plane is a guess: what the outline bounds is all it can be); anything else is a prism, its footprint left
+    open over the concavities `seen_empty_fn` says the camera saw through (`footprint_edges`)."""
     pts = points[points[:, 2] > MIN_Z_M]
     n, ok = local_normals(pts, viewpoint)
     obs_p, obs_n = pts[ok], n[ok]
@@ -234,11 +406,17 @@ def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float 
     if len(obs_p):
         centre = fit_vertical_axis(obs_p, obs_n)
         centre = axis_from_normals(obs_p, obs_n) if centre is None else centre
+    side_p = obs_p[np.abs(obs_n[:, 2]) < 0.7]
+    primitive = "prism"
     if centre is not None:
+        primitive = "revolution" if outline_centred(pts, side_p, centre, viewpoint, seen_behind_fn) else "mirror"
+    if primitive == "revolution":
         hid_p, hid_n = revolve(obs_p, outer_normals(obs_p, obs_n, centre), centre)
-        primitive = "revolution"
+    elif primitive == "mirror":
+        hid_p, hid_n = mirrored(obs_p, obs_n, viewpoint)
     else:
-        hid_p, hid_n = prism_walls(pts, spacing_m) if len(pts) >= 3 else (np.zeros((0, 3)), np.zeros((0, 3)))
+        hid_p, hid_n = (prism_walls(pts, spacing_m, seen_empty_fn=seen_empty_fn) if len(pts) >= 3
+                        else (np.zeros((0, 3)), np.zeros((0, 3))))
         primitive = "prism" if len(hid_p) else "none"
     if len(hid_p):
         facing_away = np.einsum("ij,ij->i", hid_n, viewpoint - hid_p) < 0
@@ -246,6 +424,8 @@ def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float 
         sel = (facing_away | far) & (hid_p[:, 2] > MIN_Z_M)
         if seen_empty_fn is not None and sel.any():
             sel[sel] = ~seen_empty_fn(hid_p[sel])
+        if primitive == "mirror" and outside_fn is not None and sel.any():
+            sel[sel] = ~outside_fn(hid_p[sel])
         hid_p, hid_n = voxel_down_normals(hid_p[sel], hid_n[sel], spacing_m)
     supported = np.ones(len(hid_p), bool)
     if primitive == "prism":
@@ -254,6 +434,19 @@ def complete_object(points: np.ndarray, viewpoint: np.ndarray, spacing_m: float 
     Nn = np.concatenate([obs_n, hid_n])
     observed = np.concatenate([np.ones(len(obs_p), bool), np.zeros(len(hid_p), bool)])
     return ObjectCloud(P, Nn, observed, primitive, np.concatenate([np.ones(len(obs_p), bool), supported]))
+
+
+def outside_outline(points_world: np.ndarray, mask: np.ndarray, depth_m: np.ndarray, K: np.ndarray,
+                    T_cam_from_world: np.ndarray, grow_px: int = 2) -> np.ndarray:
+    """(N,) bool: points (N, 3) [m, world] projecting outside an object's mask (H, W) bool grown by grow_px
+    (its outline is a pixel or two off) and not behind a surface measured there (`seen_behind` on depth_m):
+    the camera would have seen them as part of the object. Points outside the image: False."""
+    from scipy.ndimage import binary_dilation
+
+    out = np.zeros(len(points_world), bool)
+    ok, u, v, _ = _in_image(points_world, mask.shape, K, T_cam_from_world)
+    out[ok] = ~binary_dilation(mask, iterations=grow_px)[v, u]
+    return out & ~seen_behind(points_world, depth_m, K, T_cam_from_world)
 
 
 def prism_support(hidden: np.ndarray, obs_p: np.ndarray, obs_n: np.ndarray, points: np.ndarray,
