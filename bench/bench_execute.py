@@ -16,7 +16,7 @@ verified, 100% (n=24) and 100% (n=11); 0.22–0.24 trials/s; `simulate grasps` t
 trajectories 95.7% (planned 95.7%, n=23; frame 499's second set down beside the duck knocked the driller over:
 spots were ranked by the tallest box over the path's end, the driller's, not the goal's); verify dropped
 1 of 68 (1.5%); verified (`simulate predictions --reference`, 51 min), 100% (n=45) and 100% (n=22).
-With the set-down spots ranked by the goal object (`plan_carry(..., goal_index)`, the next commit), `verify
+With the set-down spots ranked by the goal object (`plan_carry(..., goal_index)`, commit 482a3e2), `verify
 --mark` on the same LM-O records (34 min): grasps 45 of 45, trajectories 23 of 23 (planned 23), every frame
 at 100%, 0 dropped (0.0%); synthetic unchanged (24 of 24, 11 of 12; 1 of 36 dropped, 2.8%). Not re-run here
 after that change: the LM-O `simulate grasps` line and this bench's LM-O part in one process.
