@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from bopask.qa.descriptions import names_object, object_name
+from bopask.io.labels import names_object, object_name
 from helpers_real import annotated_alone
 
 # What a person reading the question would take for a name, judged by hand.

@@ -16,6 +16,7 @@ import numpy as np
 from bopask.errors import FrameSkipped, InputError
 from bopask.geometry import transform_directions, transform_points
 from bopask.io.capture import Capture
+from bopask.io.labels import object_name
 from bopask.perception.appearance import describe_objects
 from bopask.perception.cloud import (
     VOXEL_M,
@@ -26,7 +27,6 @@ from bopask.perception.cloud import (
     voxel_down,
 )
 from bopask.perception.masks import instance_masks
-from bopask.qa.descriptions import object_name
 from bopask.scene import CaptureInputs, Layout, SceneObject, View
 from bopask.world.plane import PlaneConfig, WorldEstimate, world_from_depth
 from bopask.world.unmasked import with_instances
