@@ -18,12 +18,12 @@ system-deps:
 	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq $$missing >/dev/null; \
 	fi
 
-$(STAMP): pyproject.toml requirements-lmms-eval.txt
+$(STAMP): pyproject.toml requirements-lmms-eval.txt constraints.txt
 	@$(MAKE) --no-print-directory system-deps
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e '.[all]'
-	$(BIN)/pip install -q --no-deps -r requirements-lmms-eval.txt
+	$(BIN)/pip install -q -c constraints.txt -e '.[all]'
+	$(BIN)/pip install -q --no-deps -c constraints.txt -r requirements-lmms-eval.txt
 	touch $(STAMP)
 
 setup: $(STAMP)
