@@ -153,7 +153,7 @@ def _resting_segments(c: _Candidate, grid: DepthGrid, cfg: PlaneConfig, others: 
     which of the others they hold together (most of its surface on their tops: a plane fitted across object
     tops, a lid's).
 
-    A segment rests on it when its lowest point is on the plane, it lies over its region (grown by close_cells),
+    A segment rests on it when its lowest point is on the plane, it lies over its region, it
     stands up from it by min_object_height_m, is lower than support_height_m and narrower than max_object_m. One that holds
     most of a higher parallel candidate's surface carries it (a tray, a box lid); one that lies under a
     higher parallel candidate (more than support_height_m up) without holding it is not an object (a table
@@ -172,9 +172,7 @@ def _resting_segments(c: _Candidate, grid: DepthGrid, cfg: PlaneConfig, others: 
     sel = ids > 0
     size = np.bincount(ids[sel], None, k + 1)[1:]
     lo = segment_percentiles(h - thr, ids, k, 2)  # above the threshold that cut the segment off the plane
-    # Over the grown region: the table under and behind an object is hidden from the camera, so an object at
-    # the far edge of what it sees of the table stands partly past its region.
-    inside = _grown(c, cfg).cells(P[sel], cfg.grid_m)[1]
+    inside = c.cells(P[sel], cfg.grid_m)[1]
     top = segment_percentiles(h, ids, k, 98)
     uv = P @ c.basis.T
     ext = np.hypot(*(segment_percentiles(uv[:, a], ids, k, 98) - segment_percentiles(uv[:, a], ids, k, 2)
