@@ -12,7 +12,7 @@ normal onto z, PCA yaw, origin at the inliers' median height.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import ndimage
@@ -125,14 +125,12 @@ def _regions(plane: Plane, points: np.ndarray, normals: np.ndarray, cfg: PlaneCo
     return out
 
 
-def _grown(c: _Candidate, cfg: PlaneConfig) -> _Candidate:
-    """Candidate c with its region grown by close_cells (its border is ragged where its inliers are sparse)."""
-    return replace(c, region=ndimage.binary_dilation(c.region, iterations=cfg.close_cells))
-
-
 def _under(c: _Candidate, points: np.ndarray, cfg: PlaneConfig) -> np.ndarray:
-    """(N,) bool: points (N, 3) below candidate c by more than seen_through_m and within its grown region."""
-    return (points @ c.n + c.d < -cfg.seen_through_m) & _grown(c, cfg).cells(points, cfg.grid_m)[1]
+    """(N,) bool: points (N, 3) below candidate c by more than seen_through_m and within its region grown
+    by close_cells (its border is ragged where its inliers are sparse)."""
+    grown = _Candidate(c.n, c.d, ndimage.binary_dilation(c.region, iterations=cfg.close_cells), c.origin,
+                       c.basis, c.inliers, c.sigma_m)
+    return (points @ c.n + c.d < -cfg.seen_through_m) & grown.cells(points, cfg.grid_m)[1]
 
 
 def _parallel_above(o: _Candidate, c: _Candidate, cfg: PlaneConfig) -> bool:
@@ -153,8 +151,8 @@ def _resting_segments(c: _Candidate, grid: DepthGrid, cfg: PlaneConfig, others: 
     which of the others they hold together (most of its surface on their tops: a plane fitted across object
     tops, a lid's).
 
-    A segment rests on it when its lowest point is on the plane, it lies over its region, it
-    stands up from it by min_object_height_m, is lower than support_height_m and narrower than max_object_m. One that holds
+    A segment rests on it when its lowest point is on the plane, over its region, and it stands up from it
+    by min_object_height_m, is lower than support_height_m and narrower than max_object_m. One that holds
     most of a higher parallel candidate's surface carries it (a tray, a box lid); one that lies under a
     higher parallel candidate (more than support_height_m up) without holding it is not an object (a table
     leg on the floor). Objects are counted as connected footprints on the plane (a segment cut in pieces by
@@ -171,8 +169,8 @@ def _resting_segments(c: _Candidate, grid: DepthGrid, cfg: PlaneConfig, others: 
     ids = ids.ravel()
     sel = ids > 0
     size = np.bincount(ids[sel], None, k + 1)[1:]
-    lo = segment_percentiles(h - thr, ids, k, 2)  # above the threshold that cut the segment off the plane
     inside = c.cells(P[sel], cfg.grid_m)[1]
+    lo = segment_percentiles(h - thr, ids, k, 2)  # above the threshold that cut the segment off the plane
     top = segment_percentiles(h, ids, k, 98)
     uv = P @ c.basis.T
     ext = np.hypot(*(segment_percentiles(uv[:, a], ids, k, 98) - segment_percentiles(uv[:, a], ids, k, 2)
